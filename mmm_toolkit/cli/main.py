@@ -1,0 +1,49 @@
+"""Entry point of `mmm`: builds the parser from the command modules, maps errors to exit codes."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from importlib import import_module
+
+from mmm_toolkit import __version__
+from mmm_toolkit.errors import MMMError
+
+# Each module defines `register(subparsers)`; the parser it adds sets `func` to a handler
+# taking the parsed namespace and returning the exit code.
+COMMAND_MODULES = ("mmm_toolkit.cli.model_commands", "mmm_toolkit.cli.chess_commands")
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="mmm", description="Mathematical Models of Mind for social robots."
+    )
+    parser.add_argument("--version", action="version", version=f"mmm-toolkit {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        import_module(name).register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    handler: Handler | None = getattr(args, "func", None)
+    if handler is None:
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        return handler(args)
+    except MMMError as error:
+        print(f"mmm {args.command}: {error}", file=sys.stderr)
+        return error.exit_code
+    except KeyboardInterrupt:
+        print(f"mmm {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""The model-file spec: pydantic models, the line-keeping loader and named variants."""

@@ -1,0 +1,133 @@
+"""A YAML loader that keeps the line and column of every node, so problems name `file:line:col`."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from mmm_toolkit.errors import InputUnreadableError, Location
+
+NodePath = tuple[str | int, ...]
+
+
+@dataclass
+class Document:
+    """Plain data parsed from one YAML file, with the location of every node."""
+
+    source: str
+    data: dict[str, Any]
+    locations: dict[NodePath, Location] = field(default_factory=dict)
+    duplicate_keys: list[tuple[NodePath, Location]] = field(default_factory=list)
+
+    def locate(self, path: Iterable[str | int]) -> Location:
+        """Location of the deepest node on `path` that exists (the file itself at worst)."""
+        parts = tuple(path)
+        for end in range(len(parts), -1, -1):
+            location = self.locations.get(parts[:end])
+            if location is not None:
+                return location
+        return Location(self.source)
+
+
+def _location(source: str, node: yaml.Node) -> Location:
+    mark = node.start_mark
+    return Location(source, mark.line + 1, mark.column + 1)
+
+
+class _Builder:
+    """Turns a composed node tree into plain Python data while recording locations."""
+
+    def __init__(self, source: str, loader: yaml.SafeLoader) -> None:
+        self.source = source
+        self.loader = loader
+        self.locations: dict[NodePath, Location] = {}
+        self.duplicates: list[tuple[NodePath, Location]] = []
+        self._active: set[int] = set()
+
+    def build(self, node: yaml.Node, path: NodePath) -> Any:
+        self.locations.setdefault(path, _location(self.source, node))
+        if id(node) in self._active:
+            raise InputUnreadableError(
+                f"{_location(self.source, node)}: recursive YAML alias; write the value out instead"
+            )
+        self._active.add(id(node))
+        try:
+            if isinstance(node, yaml.MappingNode):
+                return self._mapping(node, path)
+            if isinstance(node, yaml.SequenceNode):
+                return [self.build(item, (*path, i)) for i, item in enumerate(node.value)]
+            return self.loader.construct_object(node, deep=True)
+        finally:
+            self._active.discard(id(node))
+
+    def _mapping(self, node: yaml.MappingNode, path: NodePath) -> dict[Any, Any]:
+        result: dict[Any, Any] = {}
+        for key_node, value_node in node.value:
+            if not isinstance(key_node, yaml.ScalarNode):
+                raise InputUnreadableError(
+                    f"{_location(self.source, key_node)}: a mapping key must be a plain value"
+                )
+            key = self.loader.construct_object(key_node)
+            key_path = (*path, key if isinstance(key, str | int) else str(key))
+            if key in result:
+                self.duplicates.append((key_path, _location(self.source, key_node)))
+                continue
+            self.locations[key_path] = _location(self.source, key_node)
+            result[key] = self.build(value_node, key_path)
+        return result
+
+
+def parse_document(text: str, source: str) -> Document:
+    """Parse YAML text; raise InputUnreadableError when it is not a YAML mapping."""
+    loader = yaml.SafeLoader(text)
+    try:
+        root = loader.get_single_node()
+        if root is None:
+            raise InputUnreadableError(f"{source}: the file is empty; a model file is a mapping")
+        builder = _Builder(source, loader)
+        data = builder.build(root, ())
+    except yaml.MarkedYAMLError as error:
+        mark = error.problem_mark or error.context_mark
+        where = f"{source}:{mark.line + 1}:{mark.column + 1}" if mark else source
+        raise InputUnreadableError(f"{where}: not valid YAML: {error.problem}") from None
+    except yaml.YAMLError as error:
+        raise InputUnreadableError(f"{source}: not valid YAML: {error}") from None
+    except RecursionError:
+        raise InputUnreadableError(f"{source}: the YAML is nested too deeply") from None
+    finally:
+        loader.dispose()
+    if not isinstance(data, dict):
+        raise InputUnreadableError(
+            f"{source}: the top level is a {type(data).__name__}, not a mapping of sections"
+        )
+    return Document(source, data, builder.locations, builder.duplicates)
+
+
+def read_text(path: str | Path) -> str:
+    """Read a text file, turning every way it can be unreadable into InputUnreadableError."""
+    source = str(path)
+    try:
+        raw = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise InputUnreadableError(f"{source}: no such file") from None
+    except IsADirectoryError:
+        raise InputUnreadableError(f"{source}: is a directory, not a file") from None
+    except OSError as error:
+        raise InputUnreadableError(f"{source}: cannot be read ({error.strerror})") from None
+    if b"\x00" in raw:
+        raise InputUnreadableError(f"{source}: a binary file, not YAML text")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        raise InputUnreadableError(
+            f"{source}: not UTF-8 text (byte {error.start}); save the file as UTF-8"
+        ) from None
+
+
+def load_document(path: str | Path) -> Document:
+    """Read and parse one YAML file."""
+    return parse_document(read_text(path), str(path))
