@@ -1,0 +1,243 @@
+"""Lower a validated spec and its path diagram to a CompiledModel."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import networkx as nx
+import numpy as np
+
+from mmm_toolkit.compile.model import (
+    FAMILY_AFFINE,
+    FAMILY_BOOLEAN,
+    FAMILY_EXPONENTIAL,
+    CognitionTable,
+    CompiledModel,
+    DecisionTable,
+    InputTable,
+    LinkageTable,
+    PerceptionTable,
+    as_index,
+)
+from mmm_toolkit.errors import CompileError
+from mmm_toolkit.graph import build_diagram
+from mmm_toolkit.spec.model import (
+    FAMILY_FIELDS,
+    STATE_KINDS,
+    Access,
+    Comparison,
+    Kind,
+    ModelSpec,
+    Normalization,
+    VariableType,
+)
+from mmm_toolkit.spec.parameters import ParameterInfo, parameter_table, piece_labels
+from mmm_toolkit.spec.variants import split_link
+
+_FAMILY_CODE = {
+    "affine": FAMILY_AFFINE,
+    "exponential": FAMILY_EXPONENTIAL,
+    "boolean": FAMILY_BOOLEAN,
+}
+_SLOT_KINDS = (Kind.RPK, Kind.PK, Kind.BIAS, Kind.BELIEF, Kind.GOAL, Kind.EMOTION, Kind.CONSTANT)
+
+
+class _Lowering:
+    def __init__(self, spec: ModelSpec, graph: nx.DiGraph) -> None:
+        self.spec = spec
+        self.graph = graph
+        self.table: list[ParameterInfo] = parameter_table(spec)
+        self.param_index = {p.id: i for i, p in enumerate(self.table)}
+        kinds = nx.get_node_attributes(graph, "kind")
+        self.kind_of: dict[str, Kind] = kinds
+        self.slots = [n for kind in _SLOT_KINDS for n in graph if kinds[n] is kind]
+        self.slot = {variable_id: i for i, variable_id in enumerate(self.slots)}
+        self.input_ids = [n for n in graph if kinds[n] is Kind.INPUT]
+        self.input_col = {variable_id: i for i, variable_id in enumerate(self.input_ids)}
+
+    def param(self, pid: str) -> int:
+        try:
+            return self.param_index[pid]
+        except KeyError:
+            raise CompileError(f"internal: parameter '{pid}' missing from the table") from None
+
+    # -- inputs and perception -----------------------------------------------------------
+
+    def inputs(self) -> InputTable:
+        variables = [self.spec.variables[i] for i in self.input_ids]
+        boolean = [v.type is VariableType.BOOLEAN for v in variables]
+        return InputTable(
+            ids=tuple(self.input_ids),
+            boolean=np.array(boolean, dtype=bool),
+            normalize=np.array(
+                [
+                    v.normalize is Normalization.PARTICIPANT_MAX and not b
+                    for v, b in zip(variables, boolean, strict=True)
+                ],
+                dtype=bool,
+            ),
+            keep_last=np.array([v.access is Access.KEEP_LAST for v in variables], dtype=bool),
+            captured_by=as_index(
+                [self.input_col[v.captured_by] if v.captured_by else -1 for v in variables]
+            ),
+        )
+
+    def perception(self) -> PerceptionTable:
+        targets, columns, families, params = [], [], [], []
+        for key, term in self.spec.perception.reasoning.items():
+            target, source = split_link(key) or ("", "")
+            targets.append(self.slot[target])
+            columns.append(self.input_col[source])
+            families.append(_FAMILY_CODE[term.family])
+            fields = FAMILY_FIELDS[term.family]
+            row = [
+                self.param(f"{key} : {name}") if getattr(term, name) is not None else -1
+                for name in fields
+            ]
+            params.append(row + [-1] * (3 - len(row)))
+        rpk = [self.slot[v] for v in self.slots if self.kind_of[v] is Kind.RPK]
+        return PerceptionTable(
+            target=as_index(targets),
+            input=as_index(columns),
+            family=as_index(families),
+            params=np.asarray(params, dtype=np.int64).reshape(-1, 3),
+            rpk_slots=as_index(rpk),
+        )
+
+    # -- cognition -----------------------------------------------------------------------
+
+    def self_param(self, variable_id: str) -> int:
+        weights = self.spec.cognition.self_weights
+        for key in (variable_id, self.kind_of[variable_id].value):
+            if key in weights:
+                return self.param(f"{key} : self_weight")
+        return -1
+
+    def cognition(self) -> tuple[LinkageTable, CognitionTable]:
+        by_target: dict[str, list[str]] = {}
+        for key in self.spec.cognition.linkages:
+            target, _ = split_link(key) or ("", "")
+            by_target.setdefault(target, []).append(key)
+        rows: list[str] = []
+        targets: list[str] = []
+        start, bounds = [0], [0]
+        for kinds in ({Kind.PK}, STATE_KINDS, {Kind.BIAS}):
+            for target in (v for v in self.slots if self.kind_of[v] in kinds):
+                targets.append(target)
+                rows.extend(by_target.get(target, []))
+                start.append(len(rows))
+            bounds.append(len(targets))
+        self_params = [
+            self.self_param(t) if self.kind_of[t] in STATE_KINDS else -1 for t in targets
+        ]
+        table = CognitionTable(
+            targets=as_index([self.slot[t] for t in targets]),
+            self_param=as_index(self_params),
+            link_start=as_index(start),
+            stage_bounds=as_index(bounds),
+        )
+        return self.linkage_table(rows), table
+
+    def linkage_table(self, rows: Sequence[str]) -> LinkageTable:
+        source, target, piece_start, piece_param = [], [], [0], []
+        sbp_start, sbp, tbp_start, tbp = [0], [], [0], []
+        for key in rows:
+            tgt, src = split_link(key) or ("", "")
+            linkage = self.spec.cognition.linkages[key]
+            source.append(self.slot[src])
+            target.append(self.slot[tgt])
+            schedule = linkage.schedule
+            if schedule is None:
+                piece_param.append(self.param(key))
+            else:
+                piece_param.extend(
+                    self.param(f"{key} [{label}]") for label in piece_labels(schedule)
+                )
+                sbp.extend(schedule.source_breakpoints)
+                tbp.extend(schedule.target_breakpoints)
+            piece_start.append(len(piece_param))
+            sbp_start.append(len(sbp))
+            tbp_start.append(len(tbp))
+        return LinkageTable(
+            keys=tuple(rows),
+            source=as_index(source),
+            target=as_index(target),
+            piece_start=as_index(piece_start),
+            piece_param=as_index(piece_param),
+            source_bp_start=as_index(sbp_start),
+            source_bp=np.asarray(sbp, dtype=np.float64),
+            target_bp_start=as_index(tbp_start),
+            target_bp=np.asarray(tbp, dtype=np.float64),
+        )
+
+    # -- decision ------------------------------------------------------------------------
+
+    def decision(self) -> DecisionTable:
+        decision = self.spec.decision
+        intentions = list(decision.intentions)
+        term_intention, term_slot, term_param = [], [], []
+        for i, (intention_id, intention) in enumerate(decision.intentions.items()):
+            for state_id in intention.terms:
+                term_intention.append(i)
+                term_slot.append(self.slot[state_id])
+                term_param.append(self.param(f"{intention_id} <- {state_id}"))
+        offsets = [
+            self.param(f"{i} : offset") if decision.intentions[i].offset is not None else -1
+            for i in intentions
+        ]
+        signs = [
+            -1.0 if decision.intentions[i].comparison is Comparison.LESS else 1.0
+            for i in intentions
+        ]
+        return DecisionTable(
+            intention_ids=tuple(intentions),
+            action_ids=tuple(decision.actions),
+            term_intention=as_index(term_intention),
+            term_slot=as_index(term_slot),
+            term_param=as_index(term_param),
+            offset_param=as_index(offsets),
+            threshold_param=as_index([self.param(f"{i} : threshold") for i in intentions]),
+            sign=np.asarray(signs, dtype=np.float64),
+            action_intention=as_index([intentions.index(i) for i in decision.actions.values()]),
+            selection=decision.selection.value,
+        )
+
+    def initial_x(self) -> np.ndarray:
+        x = np.zeros(len(self.slots))
+        for i, variable_id in enumerate(self.slots):
+            variable = self.spec.variables[variable_id]
+            value = (
+                variable.value if self.kind_of[variable_id] is Kind.CONSTANT else variable.initial
+            )
+            x[i] = value if value is not None else 0.0
+        return x
+
+
+def compile_model(
+    spec: ModelSpec, graph: nx.DiGraph | None = None, variant_names: Sequence[str] = ()
+) -> CompiledModel:
+    """The flat-array form of a validated spec."""
+    lowering = _Lowering(spec, graph if graph is not None else build_diagram(spec))
+    linkages, cognition = lowering.cognition()
+    slots = lowering.slots
+    states = [i for i, v in enumerate(slots) if lowering.kind_of[v] in STATE_KINDS]
+    measured = [i for i in states if spec.variables[slots[i]].measured]
+    table = lowering.table
+    return CompiledModel(
+        name=spec.model.name,
+        variant_names=tuple(variant_names),
+        slots=tuple(slots),
+        state_slots=as_index(states),
+        measured_slots=as_index(measured),
+        initial_x=lowering.initial_x(),
+        inputs=lowering.inputs(),
+        parameters=tuple(table),
+        nominal=np.array([p.initial for p in table], dtype=np.float64),
+        estimated=as_index([i for i, p in enumerate(table) if p.estimate]),
+        perception=lowering.perception(),
+        linkages=linkages,
+        cognition=cognition,
+        iterations=spec.cognition.iterations_per_step,
+        pk_each_iteration=spec.cognition.update_order.value == "pk_each_iteration",
+        decision=lowering.decision(),
+    )

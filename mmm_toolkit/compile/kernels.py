@@ -1,0 +1,162 @@
+"""The numba kernel that steps a compiled model for a batch of parameter sets and runs.
+
+One call evaluates B parameter sets x R runs x S steps; the (set, run) pairs are independent
+and spread over the cores. Within a run the steps are sequential by nature (each step starts
+from the last one's state), which is why this loop is compiled rather than vectorized: numpy's
+per-call overhead on arrays of a dozen values would dominate a free run.
+
+Sums follow the order of the model file (self term first, then the linkages as listed), the
+order of the authors' code, so results agree with it to the last bit wherever libm does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from mmm_toolkit.compile.model import (
+    FAMILY_AFFINE,
+    FAMILY_EXPONENTIAL,
+    STAGE_BIAS,
+    STAGE_PK,
+    STAGE_STATES,
+    CompiledModel,
+    FloatArray,
+)
+
+
+@numba.njit(cache=True, inline="always")
+def _piece(value: float, breakpoints: np.ndarray, start: int, end: int) -> int:
+    piece = 0
+    for k in range(start, end):
+        if value >= breakpoints[k]:
+            piece += 1
+    return piece
+
+
+@numba.njit(cache=True)
+def _stage(x, scratch, theta, stage, cog, links, sbp, tbp):  # type: ignore[no-untyped-def]
+    """Synchronous update of one stage: all targets from the current x, then all written.
+
+    cog = (targets, self_param, link_start, stage_bounds); links = (source, target,
+    piece_start, piece_param, source_bp_start, target_bp_start).
+    """
+    targets, self_param, link_start, bounds = cog
+    source, target, piece_start, piece_param, sbp_start, tbp_start = links
+    first, last = bounds[stage], bounds[stage + 1]
+    for g in range(first, last):
+        acc = 0.0
+        if self_param[g] >= 0:
+            acc = theta[self_param[g]] * x[targets[g]]
+        for link in range(link_start[g], link_start[g + 1]):
+            value = x[source[link]]
+            n_target_pieces = tbp_start[link + 1] - tbp_start[link] + 1
+            piece = _piece(value, sbp, sbp_start[link], sbp_start[link + 1]) * n_target_pieces
+            piece += _piece(x[target[link]], tbp, tbp_start[link], tbp_start[link + 1])
+            acc += theta[piece_param[piece_start[link] + piece]] * value
+        scratch[g - first] = acc
+    for g in range(first, last):
+        x[targets[g]] = scratch[g - first]
+
+
+@numba.njit(cache=True)
+def _perceive(x, u, theta, perception):  # type: ignore[no-untyped-def]
+    """Rational reasoning: every rpk slot as the sum of its terms, in the listed order."""
+    rpk_slots, term_target, term_input, term_family, term_params = perception
+    for k in range(rpk_slots.shape[0]):
+        x[rpk_slots[k]] = 0.0
+    for k in range(term_target.shape[0]):
+        value = u[term_input[k]]
+        p0, p1, p2 = term_params[k, 0], term_params[k, 1], term_params[k, 2]
+        family = term_family[k]
+        if family == FAMILY_AFFINE:
+            term = theta[p0] * value
+            if p1 >= 0:
+                term += theta[p1]
+        elif family == FAMILY_EXPONENTIAL:
+            term = theta[p0] * math.exp(-theta[p1] * value)
+            if p2 >= 0:
+                term += theta[p2]
+        else:
+            term = theta[p0] if value != 0.0 else theta[p1]
+        x[term_target[k]] += term
+
+
+@numba.njit(cache=True, parallel=True)
+def run_kernel(  # type: ignore[no-untyped-def]
+    theta,  # (B, P)
+    perceived,  # (R, S, n_inputs), normalized
+    initial,  # (R, n_slots)
+    reset_values,  # (R, S, n_slots), NaN = keep the model's value
+    reset_mask,  # (R, S)
+    iterations,
+    pk_each_iteration,
+    perception,
+    cog,
+    links,
+    sbp,
+    tbp,
+    out,  # (B, R, S, n_slots)
+):
+    n_sets, n_runs, n_steps = theta.shape[0], perceived.shape[0], perceived.shape[1]
+    n_slots = initial.shape[1]
+    for job in numba.prange(n_sets * n_runs):
+        b = job // n_runs
+        r = job % n_runs
+        th = theta[b]
+        x = initial[r].copy()
+        scratch = np.empty(n_slots)
+        _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
+        for s in range(n_steps):
+            if reset_mask[r, s]:
+                for j in range(n_slots):
+                    v = reset_values[r, s, j]
+                    if not math.isnan(v):
+                        x[j] = v
+                _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
+            _perceive(x, perceived[r, s], th, perception)
+            for it in range(iterations):
+                if it == 0 or pk_each_iteration:
+                    _stage(x, scratch, th, STAGE_PK, cog, links, sbp, tbp)
+                _stage(x, scratch, th, STAGE_STATES, cog, links, sbp, tbp)
+                _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
+            out[b, r, s] = x
+
+
+def run(
+    model: CompiledModel,
+    theta: FloatArray,
+    perceived: FloatArray,
+    initial: FloatArray,
+    reset_values: FloatArray,
+    reset_mask: np.ndarray,
+) -> FloatArray:
+    """Every slot after every step, shape (B, R, S, n_slots)."""
+    per, cog, links = model.perception, model.cognition, model.linkages
+    n_sets, (n_runs, n_steps) = theta.shape[0], perceived.shape[:2]
+    out = np.empty((n_sets, n_runs, n_steps, len(model.slots)))
+    run_kernel(
+        np.ascontiguousarray(theta, dtype=np.float64),
+        np.ascontiguousarray(perceived, dtype=np.float64),
+        np.ascontiguousarray(initial, dtype=np.float64),
+        np.ascontiguousarray(reset_values, dtype=np.float64),
+        np.ascontiguousarray(reset_mask, dtype=np.bool_),
+        model.iterations,
+        model.pk_each_iteration,
+        (per.rpk_slots, per.target, per.input, per.family, per.params),
+        (cog.targets, cog.self_param, cog.link_start, cog.stage_bounds),
+        (
+            links.source,
+            links.target,
+            links.piece_start,
+            links.piece_param,
+            links.source_bp_start,
+            links.target_bp_start,
+        ),
+        links.source_bp,
+        links.target_bp,
+        out,
+    )
+    return out

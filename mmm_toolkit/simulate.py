@@ -1,0 +1,302 @@
+"""Simulation of a compiled model over a session timeline: free runs, resets, teacher forcing.
+
+Batch axes: B parameter sets x R runs (trajectories, or one-step windows of a data set) x S
+steps; one kernel call evaluates them all.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from mmm_toolkit.compile import kernels
+from mmm_toolkit.compile.model import BoolArray, CompiledModel, FloatArray
+from mmm_toolkit.errors import DataError, ParameterError
+
+InputRows = Sequence[Mapping[str, float | bool | int]]
+
+
+# --- inputs, perceptual access and normalization -------------------------------------------
+
+
+def input_matrix(model: CompiledModel, rows: InputRows | pd.DataFrame) -> FloatArray:
+    """Inputs (S, n_inputs) in the model's column order, from dict rows or a DataFrame.
+
+    Columns may be named `input.<name>` or `<name>`; booleans become 0/1, a missing value NaN.
+    """
+    frame = rows if isinstance(rows, pd.DataFrame) else pd.DataFrame(list(rows))
+    columns = []
+    missing = []
+    for input_id in model.inputs.ids:
+        short = input_id.partition(".")[2]
+        name = input_id if input_id in frame.columns else short
+        if name not in frame.columns:
+            missing.append(input_id)
+            continue
+        columns.append(pd.to_numeric(frame[name].map(_as_number), errors="coerce"))
+    if missing:
+        raise DataError(
+            f"the inputs lack the column(s) {', '.join(missing)} of model '{model.name}'"
+        )
+    if not columns:
+        return np.zeros((len(frame), 0))
+    return np.column_stack([c.to_numpy(dtype=np.float64) for c in columns])
+
+
+def _as_number(value: object) -> object:
+    if isinstance(value, str) and value.strip().lower() in ("true", "false"):
+        return 1.0 if value.strip().lower() == "true" else 0.0
+    if isinstance(value, bool | np.bool_):
+        return float(value)
+    return value
+
+
+def participant_maxima(model: CompiledModel, inputs: FloatArray) -> dict[str, float]:
+    """The study's normalization: each normalized input's maximum over the data, 0 -> 1."""
+    flat = np.asarray(inputs, dtype=np.float64).reshape(-1, len(model.inputs.ids))
+    result = {}
+    for column, input_id in enumerate(model.inputs.ids):
+        if model.inputs.normalize[column]:
+            peak = float(np.nanmax(flat[:, column])) if flat.size else 0.0
+            result[input_id] = peak if peak != 0.0 and np.isfinite(peak) else 1.0
+    return result
+
+
+def input_ids(model: CompiledModel, values: Mapping[str, float] | None) -> dict[str, float]:
+    """Keys `<name>` completed to `input.<name>`, so data files may use either form."""
+    known = set(model.inputs.ids)
+    return {
+        key if key in known or f"input.{key}" not in known else f"input.{key}": float(value)
+        for key, value in (values or {}).items()
+    }
+
+
+def divisor_vector(model: CompiledModel, normalization: Mapping[str, float] | None) -> FloatArray:
+    divisors = np.ones(len(model.inputs.ids))
+    normalization = input_ids(model, normalization)
+    unknown = sorted(set(normalization) - set(model.inputs.ids))
+    if unknown:
+        raise DataError(f"normalization names unknown input(s): {', '.join(unknown)}")
+    for column, input_id in enumerate(model.inputs.ids):
+        if model.inputs.normalize[column] and input_id in normalization:
+            value = float(normalization[input_id])
+            if not np.isfinite(value) or value <= 0:
+                raise DataError(f"the normalization divisor of '{input_id}' must be positive")
+            divisors[column] = value
+    return divisors
+
+
+def perceive(
+    model: CompiledModel, inputs: FloatArray, normalization: Mapping[str, float] | None = None
+) -> FloatArray:
+    """Perceived data from real-life data: perceptual access, then normalization.
+
+    keep_last inputs hold the last captured value where a value is missing (NaN) or the
+    capture flag is false (paper eq. 1); before the first capture they are 0.
+    """
+    raw = np.asarray(inputs, dtype=np.float64)
+    perceived = raw.copy()
+    table = model.inputs
+    for column in np.flatnonzero(table.keep_last):
+        captured = ~np.isnan(raw[..., column])
+        flag = table.captured_by[column]
+        if flag >= 0:
+            captured &= np.nan_to_num(raw[..., flag]) != 0
+        perceived[..., column] = _hold_last(raw[..., column], captured)
+    if np.isnan(perceived).any():
+        raise DataError("inputs have missing values; only keep_last inputs may have gaps")
+    return perceived / divisor_vector(model, normalization)
+
+
+def _hold_last(values: FloatArray, captured: BoolArray) -> FloatArray:
+    """Along the last axis: each value replaced by the last captured one (0 before any)."""
+    steps = np.arange(values.shape[-1])
+    last = np.maximum.accumulate(np.where(captured, steps, -1), axis=-1)
+    held = np.take_along_axis(np.where(captured, values, 0.0), np.maximum(last, 0), axis=-1)
+    return np.where(last >= 0, held, 0.0)
+
+
+# --- results -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Every variable after every step, with intentions and actions, for B sets x R runs."""
+
+    model: CompiledModel
+    values: FloatArray  # (B, R, S, n_slots)
+    intention_values: FloatArray  # (B, R, S, n_intentions)
+    intentions: BoolArray
+    actions: BoolArray
+    normalization: dict[str, float] = field(default_factory=dict)
+
+    def frame(self, parameter_set: int = 0, run: int = 0) -> pd.DataFrame:
+        """One run as a table: one row per step, one column per variable id."""
+        decision = self.model.decision
+        data: dict[str, object] = {"step": np.arange(1, self.values.shape[2] + 1)}
+        for slot, variable_id in enumerate(self.model.slots):
+            data[variable_id] = self.values[parameter_set, run, :, slot]
+        for i, intention_id in enumerate(decision.intention_ids):
+            data[intention_id] = self.intentions[parameter_set, run, :, i]
+        for a, action_id in enumerate(decision.action_ids):
+            data[action_id] = self.actions[parameter_set, run, :, a]
+        return pd.DataFrame(data)
+
+
+def decide(
+    model: CompiledModel, theta: FloatArray, values: FloatArray
+) -> tuple[FloatArray, BoolArray, BoolArray]:
+    """Rational intention selection and action selection on simulated values (B, R, S, n)."""
+    table = model.decision
+    n_sets = theta.shape[0]
+    coefficients = np.zeros((n_sets, len(table.intention_ids), len(model.slots)))
+    # Terms are keyed by state within an intention, so no (intention, slot) pair repeats.
+    coefficients[:, table.term_intention, table.term_slot] = theta[:, table.term_param]
+    intention_values = np.einsum("bin,brsn->brsi", coefficients, values)
+    has_offset = table.offset_param >= 0
+    offsets = np.where(has_offset, theta[:, np.maximum(table.offset_param, 0)], 0.0)
+    intention_values = intention_values + offsets[:, None, None, :]
+    thresholds = theta[:, table.threshold_param][:, None, None, :]
+    margin = table.sign * (intention_values - thresholds)
+    intentions = margin > 0
+    actions = _select(table.selection, margin[..., table.action_intention])
+    return intention_values, intentions, actions
+
+
+def _select(selection: str, margin: FloatArray) -> BoolArray:
+    active = margin > 0
+    if selection == "one_to_one" or margin.shape[-1] == 0:
+        return active
+    best = np.argmax(margin, axis=-1)
+    chosen = np.zeros_like(active)
+    np.put_along_axis(chosen, best[..., None], True, axis=-1)
+    return chosen & active if selection == "at_most_one" else chosen
+
+
+# --- simulation ----------------------------------------------------------------------------
+
+
+def _theta_batch(model: CompiledModel, theta: FloatArray) -> FloatArray:
+    batch = np.atleast_2d(np.asarray(theta, dtype=np.float64))
+    if batch.ndim != 2 or batch.shape[1] != len(model.parameters):
+        raise ParameterError(
+            f"theta must have {len(model.parameters)} entries per set (all parameters, "
+            f"in the order of model.parameter_ids), got shape {np.shape(theta)}"
+        )
+    return batch
+
+
+def state_vector(model: CompiledModel, state: Mapping[str, float] | None) -> FloatArray:
+    """The initial value of every slot, with the given states (by id) replacing the model's."""
+    x = model.initial_x.copy()
+    for variable_id, value in (state or {}).items():
+        slot = model.slot(variable_id)
+        if slot not in model.state_slots:
+            raise ParameterError(f"'{variable_id}' is not a state; only states have a value to set")
+        x[slot] = float(value)
+    return x
+
+
+def reset_array(
+    model: CompiledModel, resets: Mapping[int, Mapping[str, float]], n_steps: int
+) -> tuple[FloatArray, BoolArray]:
+    """Reset values (S, n_slots) with NaN where nothing is imposed, and the step mask."""
+    values = np.full((n_steps, len(model.slots)), np.nan)
+    mask = np.zeros(n_steps, dtype=bool)
+    for step, state in resets.items():
+        if not 0 <= step < n_steps:
+            raise DataError(f"a reset is given for step {step + 1}, outside 1..{n_steps}")
+        mask[step] = True
+        for variable_id, value in state.items():
+            values[step, model.slot(variable_id)] = value
+    return values, mask
+
+
+def simulate(
+    model: CompiledModel,
+    theta: FloatArray,
+    inputs: FloatArray,
+    *,
+    initial: FloatArray | None = None,
+    reset_values: FloatArray | None = None,
+    reset_mask: BoolArray | None = None,
+    normalization: Mapping[str, float] | None = None,
+) -> SimulationResult:
+    """Free run(s) with optional resets.
+
+    theta: (P,) or (B, P) over all parameters. inputs: raw real-life data (S, n_inputs) or
+    (R, S, n_inputs). initial: slot values (n_slots,) or (R, n_slots). reset_values/mask:
+    (S, n_slots)/(S,) or per run; NaN in reset_values keeps the model's value.
+    """
+    batch = _theta_batch(model, theta)
+    raw = np.asarray(inputs, dtype=np.float64)
+    runs = raw[None] if raw.ndim == 2 else raw
+    n_runs, n_steps = runs.shape[:2]
+    start = np.broadcast_to(
+        model.initial_x if initial is None else initial, (n_runs, len(model.slots))
+    )
+    if reset_values is None:
+        reset_values = np.full((n_steps, len(model.slots)), np.nan)
+        reset_mask = np.zeros(n_steps, dtype=bool)
+    elif reset_mask is None:
+        reset_mask = ~np.all(np.isnan(reset_values), axis=-1)
+    resets = np.broadcast_to(reset_values, (n_runs, n_steps, len(model.slots)))
+    mask = np.broadcast_to(reset_mask, (n_runs, n_steps))
+    norm = input_ids(model, normalization)
+    values = kernels.run(model, batch, perceive(model, runs, norm), start, resets, mask)
+    intention_values, intentions, actions = decide(model, batch, values)
+    return SimulationResult(model, values, intention_values, intentions, actions, norm)
+
+
+def teacher_forced(
+    model: CompiledModel,
+    theta: FloatArray,
+    inputs: FloatArray,
+    measured: FloatArray,
+    *,
+    horizon: int = 1,
+    normalization: Mapping[str, float] | None = None,
+) -> FloatArray:
+    """n-step predictions from every measured point, as the authors' identification does.
+
+    inputs (K, n_inputs) and measured (K, n_slots, NaN where not measured) are the K data
+    points in time order. Window k = 1..K-horizon starts from the measured values of point
+    k-1 (every state reset, biases recomputed) and steps through the inputs of points
+    k..k+horizon-1. Returns (B, K-horizon, horizon, n_slots).
+    """
+    raw = np.asarray(inputs, dtype=np.float64)
+    n_points = raw.shape[0]
+    if n_points <= horizon:
+        raise DataError(
+            f"teacher forcing with horizon {horizon} needs more than {horizon} data points"
+        )
+    windows = np.arange(1, n_points - horizon + 1)
+    steps = windows[:, None] + np.arange(horizon)[None, :]
+    perceived = perceive(model, raw, normalization)[steps]
+    reset_values = np.full((len(windows), horizon, len(model.slots)), np.nan)
+    reset_values[:, 0, :] = measured[windows - 1]
+    mask = np.zeros((len(windows), horizon), dtype=bool)
+    mask[:, 0] = True
+    batch = _theta_batch(model, theta)
+    start = np.broadcast_to(model.initial_x, (len(windows), len(model.slots)))
+    return kernels.run(model, batch, perceived, start, reset_values, mask)
+
+
+def prediction_errors(
+    model: CompiledModel,
+    predictions: FloatArray,
+    measured: FloatArray,
+    weights: Sequence[float] | None = None,
+) -> FloatArray:
+    """Weighted sum of squared errors over the measured variables, per parameter set (B,)."""
+    horizon = predictions.shape[2]
+    windows = np.arange(1, predictions.shape[1] + 1)
+    slots = model.measured_slots
+    target = measured[windows[:, None] + np.arange(horizon)[None, :]][..., slots]
+    residual = predictions[..., slots] - target[None]
+    weight = np.ones(horizon) if weights is None else np.asarray(weights, dtype=np.float64)
+    squared = np.where(np.isnan(residual), 0.0, residual) ** 2
+    return np.asarray(np.einsum("bwhm,h->b", squared, weight), dtype=np.float64)
