@@ -11,6 +11,7 @@ from pathlib import Path
 
 import networkx as nx
 
+from mmm_toolkit.compile import CompiledModel, compile_model
 from mmm_toolkit.errors import SpecError
 from mmm_toolkit.graph import build_diagram
 from mmm_toolkit.spec.loader import load_document
@@ -33,6 +34,10 @@ class LoadedModel:
 
     def parameters(self) -> list[ParameterInfo]:
         return parameter_table(self.spec)
+
+    def compile(self) -> CompiledModel:
+        """The flat-array form that simulation, identification and control evaluate."""
+        return compile_model(self.spec, self.diagram(), self.variants)
 
 
 def validate_file(path: str | Path, variants: Sequence[str] = ()) -> ValidationReport:

@@ -297,6 +297,6 @@ def prediction_errors(
     slots = model.measured_slots
     target = measured[windows[:, None] + np.arange(horizon)[None, :]][..., slots]
     residual = predictions[..., slots] - target[None]
+    np.nan_to_num(residual, copy=False, nan=0.0)
     weight = np.ones(horizon) if weights is None else np.asarray(weights, dtype=np.float64)
-    squared = np.where(np.isnan(residual), 0.0, residual) ** 2
-    return np.asarray(np.einsum("bwhm,h->b", squared, weight), dtype=np.float64)
+    return np.asarray(np.einsum("bwhm,bwhm,h->b", residual, residual, weight), dtype=np.float64)

@@ -36,7 +36,7 @@ def _piece(value: float, breakpoints: np.ndarray, start: int, end: int) -> int:
     return piece
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _stage(x, scratch, theta, stage, cog, links, sbp, tbp):  # type: ignore[no-untyped-def]
     """Synchronous update of one stage: all targets from the current x, then all written.
 
@@ -61,7 +61,7 @@ def _stage(x, scratch, theta, stage, cog, links, sbp, tbp):  # type: ignore[no-u
         x[targets[g]] = scratch[g - first]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _perceive(x, u, theta, perception):  # type: ignore[no-untyped-def]
     """Rational reasoning: every rpk slot as the sum of its terms, in the listed order."""
     rpk_slots, term_target, term_input, term_family, term_params = perception
@@ -102,27 +102,37 @@ def run_kernel(  # type: ignore[no-untyped-def]
 ):
     n_sets, n_runs, n_steps = theta.shape[0], perceived.shape[0], perceived.shape[1]
     n_slots = initial.shape[1]
-    for job in numba.prange(n_sets * n_runs):
-        b = job // n_runs
-        r = job % n_runs
-        th = theta[b]
-        x = initial[r].copy()
+    # Chunks of (set, run) jobs, so that each thread allocates its buffers once.
+    n_jobs = n_sets * n_runs
+    n_chunks = min(n_jobs, 64)
+    for chunk in numba.prange(n_chunks):
+        x = np.empty(n_slots)
         scratch = np.empty(n_slots)
-        _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
-        for s in range(n_steps):
-            if reset_mask[r, s]:
-                for j in range(n_slots):
-                    v = reset_values[r, s, j]
-                    if not math.isnan(v):
-                        x[j] = v
-                _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
-            _perceive(x, perceived[r, s], th, perception)
-            for it in range(iterations):
-                if it == 0 or pk_each_iteration:
-                    _stage(x, scratch, th, STAGE_PK, cog, links, sbp, tbp)
-                _stage(x, scratch, th, STAGE_STATES, cog, links, sbp, tbp)
-                _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
-            out[b, r, s] = x
+        for job in range(chunk * n_jobs // n_chunks, (chunk + 1) * n_jobs // n_chunks):
+            b = job // n_runs
+            r = job % n_runs
+            th = theta[b]
+            x[:] = initial[r]
+            _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
+            for s in range(n_steps):
+                if reset_mask[r, s]:
+                    for j in range(n_slots):
+                        v = reset_values[r, s, j]
+                        if not math.isnan(v):
+                            x[j] = v
+                    _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
+                _perceive(x, perceived[r, s], th, perception)
+                for it in range(iterations):
+                    if it == 0 or pk_each_iteration:
+                        _stage(x, scratch, th, STAGE_PK, cog, links, sbp, tbp)
+                    _stage(x, scratch, th, STAGE_STATES, cog, links, sbp, tbp)
+                    _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
+                out[b, r, s] = x
+
+
+def _kernel_array(array: np.ndarray, dtype: type) -> np.ndarray:
+    """C-contiguous and writeable, so every call has the same numba signature (one compile)."""
+    return np.require(array, dtype=dtype, requirements=["C", "W"])
 
 
 def run(
@@ -138,11 +148,11 @@ def run(
     n_sets, (n_runs, n_steps) = theta.shape[0], perceived.shape[:2]
     out = np.empty((n_sets, n_runs, n_steps, len(model.slots)))
     run_kernel(
-        np.ascontiguousarray(theta, dtype=np.float64),
-        np.ascontiguousarray(perceived, dtype=np.float64),
-        np.ascontiguousarray(initial, dtype=np.float64),
-        np.ascontiguousarray(reset_values, dtype=np.float64),
-        np.ascontiguousarray(reset_mask, dtype=np.bool_),
+        _kernel_array(theta, np.float64),
+        _kernel_array(perceived, np.float64),
+        _kernel_array(initial, np.float64),
+        _kernel_array(reset_values, np.float64),
+        _kernel_array(reset_mask, np.bool_),
         model.iterations,
         model.pk_each_iteration,
         (per.rpk_slots, per.target, per.input, per.family, per.params),

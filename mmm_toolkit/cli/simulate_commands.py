@@ -1,0 +1,103 @@
+"""`mmm simulate`: one trajectory of a model from a parameter file and an inputs table."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from mmm_toolkit import __version__
+from mmm_toolkit.api import load_model
+from mmm_toolkit.files import (
+    read_mapping_file,
+    read_parameter_file,
+    read_table,
+    step_rows,
+    write_yaml,
+)
+from mmm_toolkit.simulate import (
+    input_matrix,
+    participant_maxima,
+    reset_array,
+    simulate,
+    state_vector,
+)
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = subparsers.add_parser(
+        "simulate",
+        help="simulate a model over a timeline of inputs",
+        description="Free run of a model over the rows of an inputs table (one row per step), "
+        "with optional resets of the states to measured values.",
+    )
+    parser.add_argument("file", help="model file (YAML)")
+    parser.add_argument("--variant", action="append", default=[], help="variant (repeatable)")
+    parser.add_argument("--params", required=True, help="parameter values by id (YAML)")
+    parser.add_argument("--inputs", required=True, help="inputs table (CSV/Parquet), a row a step")
+    parser.add_argument("--initial-state", help="initial state values by id (YAML)")
+    parser.add_argument("--resets", help="table of state values to impose before steps (CSV)")
+    parser.add_argument(
+        "--normalization",
+        help="divisor per normalized input (YAML); default: the maxima of the inputs table",
+    )
+    parser.add_argument("-o", "--output", required=True, help="trajectory CSV to write")
+    parser.set_defaults(func=run_simulate)
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    loaded = load_model(args.file, args.variant)
+    model = loaded.compile()
+    theta = model.parameter_vector(read_parameter_file(args.params))
+    table = read_table(args.inputs)
+    inputs = input_matrix(model, table)
+    normalization = (
+        read_mapping_file(args.normalization, "a normalization")
+        if args.normalization
+        else participant_maxima(model, inputs)
+    )
+    initial = state_vector(
+        model,
+        read_mapping_file(args.initial_state, "an initial state") if args.initial_state else None,
+    )
+    resets = step_rows(read_table(args.resets), len(inputs), args.resets) if args.resets else {}
+    reset_values, reset_mask = reset_array(model, resets, len(inputs))
+    result = simulate(
+        model,
+        theta,
+        inputs,
+        initial=initial,
+        reset_values=reset_values,
+        reset_mask=reset_mask,
+        normalization=normalization,
+    )
+    frame = result.frame()
+    for column, input_id in enumerate(model.inputs.ids):
+        frame.insert(1 + column, input_id, inputs[:, column])
+    output = Path(args.output)
+    frame.to_csv(output, index=False, float_format="%.17g")
+    _write_meta(args, output, result.normalization, len(frame), int(np.count_nonzero(reset_mask)))
+    print(f"{output}: {len(frame)} steps, {len(frame.columns) - 1} variables")
+    return 0
+
+
+def _write_meta(
+    args: argparse.Namespace, output: Path, normalization: dict[str, float], steps: int, resets: int
+) -> None:
+    """What produced the trajectory, so that it can be reproduced (no randomness involved)."""
+    meta = {
+        "tool": f"mmm-toolkit {__version__}",
+        "model": str(args.file),
+        "variants": list(args.variant),
+        "parameters": str(args.params),
+        "inputs": str(args.inputs),
+        "initial_state": args.initial_state,
+        "resets": args.resets,
+        "steps": steps,
+        "reset_steps": resets,
+        "normalization": normalization,
+        "normalization_source": args.normalization or "maxima of the inputs table",
+    }
+    path = output.with_name(output.stem + ".meta.yaml")
+    write_yaml(path, meta, header=f"How {output.name} was made (mmm simulate).")

@@ -1,0 +1,41 @@
+"""Interaction data: the tidy session format, its validation and reading/writing."""
+
+from mmm_toolkit.data.sessions import (
+    DATA_POINT_KINDS,
+    DEFAULT_SCALE,
+    KINDS,
+    REQUIRED_COLUMNS,
+    Scale,
+    SessionDataError,
+    action_columns,
+    check_against_model,
+    data_points,
+    input_columns,
+    input_maxima,
+    load_sessions,
+    read_sessions,
+    tidy_dtypes,
+    validate_sessions,
+    variable_columns,
+    write_sessions,
+)
+
+__all__ = [
+    "DATA_POINT_KINDS",
+    "DEFAULT_SCALE",
+    "KINDS",
+    "REQUIRED_COLUMNS",
+    "Scale",
+    "SessionDataError",
+    "action_columns",
+    "check_against_model",
+    "data_points",
+    "input_columns",
+    "input_maxima",
+    "load_sessions",
+    "read_sessions",
+    "tidy_dtypes",
+    "validate_sessions",
+    "variable_columns",
+    "write_sessions",
+]
