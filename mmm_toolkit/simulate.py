@@ -74,6 +74,19 @@ def input_ids(model: CompiledModel, values: Mapping[str, float] | None) -> dict[
     }
 
 
+def resolve_normalization(
+    model: CompiledModel, inputs: FloatArray, normalization: Mapping[str, float] | None
+) -> dict[str, float]:
+    """The given divisors by input id, or by default the participant maxima of `inputs`.
+
+    Pass the participant's normalization explicitly when `inputs` is only part of their
+    data (a controller's look-ahead, one session of several): maxima of a part differ.
+    """
+    if normalization is None:
+        return participant_maxima(model, inputs)
+    return input_ids(model, normalization)
+
+
 def divisor_vector(model: CompiledModel, normalization: Mapping[str, float] | None) -> FloatArray:
     divisors = np.ones(len(model.inputs.ids))
     normalization = input_ids(model, normalization)
@@ -230,6 +243,8 @@ def simulate(
     theta: (P,) or (B, P) over all parameters. inputs: raw real-life data (S, n_inputs) or
     (R, S, n_inputs). initial: slot values (n_slots,) or (R, n_slots). reset_values/mask:
     (S, n_slots)/(S,) or per run; NaN in reset_values keeps the model's value.
+    normalization: divisor per normalized input; None = the maxima of `inputs` (the study's
+    per-person rule), recorded in the result.
     """
     batch = _theta_batch(model, theta)
     raw = np.asarray(inputs, dtype=np.float64)
@@ -245,7 +260,7 @@ def simulate(
         reset_mask = ~np.all(np.isnan(reset_values), axis=-1)
     resets = np.broadcast_to(reset_values, (n_runs, n_steps, len(model.slots)))
     mask = np.broadcast_to(reset_mask, (n_runs, n_steps))
-    norm = input_ids(model, normalization)
+    norm = resolve_normalization(model, runs, normalization)
     values = kernels.run(model, batch, perceive(model, runs, norm), start, resets, mask)
     intention_values, intentions, actions = decide(model, batch, values)
     return SimulationResult(model, values, intention_values, intentions, actions, norm)
@@ -275,7 +290,7 @@ def teacher_forced(
         )
     windows = np.arange(1, n_points - horizon + 1)
     steps = windows[:, None] + np.arange(horizon)[None, :]
-    perceived = perceive(model, raw, normalization)[steps]
+    perceived = perceive(model, raw, resolve_normalization(model, raw, normalization))[steps]
     reset_values = np.full((len(windows), horizon, len(model.slots)), np.nan)
     reset_values[:, 0, :] = measured[windows - 1]
     mask = np.zeros((len(windows), horizon), dtype=bool)
