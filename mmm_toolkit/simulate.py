@@ -26,15 +26,18 @@ def input_matrix(model: CompiledModel, rows: InputRows | pd.DataFrame) -> FloatA
     """Inputs (S, n_inputs) in the model's column order, from dict rows or a DataFrame.
 
     Columns may be named `input.<name>` or `<name>`; booleans become 0/1, a missing value NaN.
+    An input the model does not read (`recorded_only`) may be absent; it is then 0.
     """
     frame = rows if isinstance(rows, pd.DataFrame) else pd.DataFrame(list(rows))
     columns = []
     missing = []
-    for input_id in model.inputs.ids:
+    for input_id, read in zip(model.inputs.ids, model.inputs.read, strict=True):
         short = input_id.partition(".")[2]
         name = input_id if input_id in frame.columns else short
         if name not in frame.columns:
-            missing.append(input_id)
+            if read:
+                missing.append(input_id)
+            columns.append(pd.Series(np.zeros(len(frame))))
             continue
         columns.append(pd.to_numeric(frame[name].map(_as_number), errors="coerce"))
     if missing:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import yaml
 
-from mmm_toolkit.errors import DataError, Severity
+from mmm_toolkit.errors import DataError, Problem, Severity
 
 # pandas and the importer are imported inside the handlers: every `mmm` call builds the
 # whole parser, and most commands never touch data.
@@ -40,6 +40,10 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         metavar=("LO", "HI"),
         default=(0.0, 10.0),
         help="answer scale of the raw columns (default 0 10)",
+    )
+    check.add_argument("--model", help="also check the data against this model file")
+    check.add_argument(
+        "--variant", action="append", default=[], help="variant of --model (repeatable)"
     )
     check.set_defaults(func=run_check)
 
@@ -92,6 +96,18 @@ def run_import_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def _model_problems(df: object, source: str, model_file: str, variants: list[str]) -> list[Problem]:
+    """Every input the model reads and every variable it measures must be in the data."""
+    import pandas as pd
+
+    from mmm_toolkit.api import load_model
+    from mmm_toolkit.data.sessions import check_against_model
+
+    assert isinstance(df, pd.DataFrame)
+    model = load_model(model_file, variants).compile()
+    return check_against_model(df, source, model.inputs.read_ids, model.measured_ids)
+
+
 def run_check(args: argparse.Namespace) -> int:
     """Print every problem of a tidy file; exit 1 if any is an error (2: unreadable file)."""
     from mmm_toolkit.data.sessions import Scale, read_sessions, validate_sessions
@@ -102,6 +118,8 @@ def run_check(args: argparse.Namespace) -> int:
         raise DataError(str(error)) from error
     df = read_sessions(args.file)
     problems = validate_sessions(df, str(args.file), scale)
+    if args.model:
+        problems += _model_problems(df, str(args.file), args.model, args.variant)
     for problem in problems:
         print(problem.as_text())
     n_errors = sum(p.severity is Severity.ERROR for p in problems)

@@ -66,6 +66,8 @@ class _Lowering:
     def inputs(self) -> InputTable:
         variables = [self.spec.variables[i] for i in self.input_ids]
         boolean = [v.type is VariableType.BOOLEAN for v in variables]
+        read = {(split_link(key) or ("", ""))[1] for key in self.spec.perception.reasoning}
+        read |= {v.captured_by for v in variables if v.captured_by}
         return InputTable(
             ids=tuple(self.input_ids),
             boolean=np.array(boolean, dtype=bool),
@@ -80,6 +82,7 @@ class _Lowering:
             captured_by=as_index(
                 [self.input_col[v.captured_by] if v.captured_by else -1 for v in variables]
             ),
+            read=np.array([i in read for i in self.input_ids], dtype=bool),
         )
 
     def perception(self) -> PerceptionTable:

@@ -94,6 +94,12 @@ class InputTable:
     normalize: BoolArray
     keep_last: BoolArray
     captured_by: IntArray  # column of the capture flag, -1 for none
+    read: BoolArray  # read by rational reasoning or as a capture flag
+
+    @property
+    def read_ids(self) -> tuple[str, ...]:
+        """The inputs a data set must have for this model."""
+        return tuple(i for i, read in zip(self.ids, self.read, strict=True) if read)
 
 
 @dataclass(frozen=True)
