@@ -5,8 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import yaml
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 from mmm_toolkit.errors import DataError, Problem, Severity
 
@@ -96,14 +100,13 @@ def run_import_study(args: argparse.Namespace) -> int:
     return 0
 
 
-def _model_problems(df: object, source: str, model_file: str, variants: list[str]) -> list[Problem]:
+def _model_problems(
+    df: pd.DataFrame, source: str, model_file: str, variants: list[str]
+) -> list[Problem]:
     """Every input the model reads and every variable it measures must be in the data."""
-    import pandas as pd
-
     from mmm_toolkit.api import load_model
     from mmm_toolkit.data.sessions import check_against_model
 
-    assert isinstance(df, pd.DataFrame)
     model = load_model(model_file, variants).compile()
     return check_against_model(df, source, model.inputs.read_ids, model.measured_ids)
 
