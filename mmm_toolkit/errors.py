@@ -78,6 +78,10 @@ class SpecError(MMMError):
         super().__init__(first + more)
 
 
+class OutputError(MMMError):
+    """An output that cannot be written: an unsupported format or an unwritable path."""
+
+
 class VariantError(MMMError):
     """An unknown variant name or an overlay that cannot be applied."""
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import networkx as nx
 
-from mmm_toolkit.spec.model import MODULE_OF_KIND, STATE_KINDS, Kind, ModelSpec
-from mmm_toolkit.spec.parameters import kind_of, linkage_parameters
+from mmm_toolkit.spec.model import FAMILY_FIELDS, MODULE_OF_KIND, STATE_KINDS, Kind, ModelSpec
+from mmm_toolkit.spec.parameters import kind_of, linkage_parameters, piece_labels
 from mmm_toolkit.spec.variants import split_link
 
 #: Variables that are computed within the instant, without memory of their own.
@@ -30,6 +30,10 @@ LAYER_OF_KIND: dict[Kind, int] = {
 
 def build_diagram(spec: ModelSpec) -> nx.DiGraph:
     """Nodes are variable ids; edges are reasoning terms, linkages and decision links.
+
+    Every edge has `relation` (reasoning | linkage | intention | action), `key` and `estimated`
+    (whether any parameter on it is estimated); linkages also `scheduled`,
+    `pieces` (1 unless scheduled) and `parameters` (ids of the estimated ones).
 
     Edges whose ends are not declared variables are left out: validation reports them, and
     the diagram of a partly wrong model is still useful to draw.
@@ -62,7 +66,17 @@ def _add_edge_set(graph: nx.DiGraph, spec: ModelSpec) -> None:
     for key, term in spec.perception.reasoning.items():
         link = split_link(key)
         if link:
-            _add(graph, link[1], link[0], relation="reasoning", family=term.family, key=key)
+            fields = [getattr(term, name) for name in FAMILY_FIELDS[term.family]]
+            estimated = any(f is not None and f.estimate for f in fields)
+            _add(
+                graph,
+                link[1],
+                link[0],
+                relation="reasoning",
+                family=term.family,
+                key=key,
+                estimated=estimated,
+            )
     bounds = spec.cognition.default_bounds
     for key, linkage in spec.cognition.linkages.items():
         link = split_link(key)
@@ -78,12 +92,21 @@ def _add_edge_set(graph: nx.DiGraph, spec: ModelSpec) -> None:
             relation="linkage",
             key=key,
             scheduled=linkage.schedule is not None,
+            pieces=len(piece_labels(linkage.schedule)) if linkage.schedule else 1,
             estimated=bool(parameters),
             parameters=parameters,
             weight=None if parameters else linkage.initial,
         )
     for intention_id, intention in spec.decision.intentions.items():
-        for state_id in intention.terms:
-            _add(graph, state_id, intention_id, relation="intention", key=intention_id)
+        for state_id, weight in intention.terms.items():
+            _add(
+                graph,
+                state_id,
+                intention_id,
+                relation="intention",
+                key=intention_id,
+                estimated=weight.estimate,
+                weight=None if weight.estimate else weight.initial,
+            )
     for action_id, intention_id in spec.decision.actions.items():
-        _add(graph, intention_id, action_id, relation="action", key=action_id)
+        _add(graph, intention_id, action_id, relation="action", key=action_id, estimated=False)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 from importlib import import_module
@@ -12,7 +13,14 @@ from mmm_toolkit.errors import MMMError
 
 # Each module defines `register(subparsers)`; the parser it adds sets `func` to a handler
 # taking the parsed namespace and returning the exit code.
-COMMAND_MODULES = ("mmm_toolkit.cli.model_commands", "mmm_toolkit.cli.chess_commands")
+COMMAND_MODULES = (
+    "mmm_toolkit.cli.model_commands",
+    "mmm_toolkit.cli.simulate_commands",
+    "mmm_toolkit.cli.chess_commands",
+    "mmm_toolkit.cli.session_commands",  # adds `play` to the chess group: after chess_commands
+    "mmm_toolkit.cli.data_commands",
+    "mmm_toolkit.cli.cohort_commands",
+)
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -43,6 +51,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"mmm {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader went away (e.g. `mmm params ... | head`): not an error of ours.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

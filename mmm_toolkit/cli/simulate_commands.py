@@ -5,24 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-
 from mmm_toolkit import __version__
-from mmm_toolkit.api import load_model
-from mmm_toolkit.files import (
-    read_mapping_file,
-    read_parameter_file,
-    read_table,
-    step_rows,
-    write_yaml,
-)
-from mmm_toolkit.simulate import (
-    input_matrix,
-    participant_maxima,
-    reset_array,
-    simulate,
-    state_vector,
-)
+
+# The library (numpy, pandas, numba) is imported in the handler: every `mmm` call builds the
+# whole parser, and start-up should stay fast for the commands that never simulate.
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -47,6 +33,18 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 
 def run_simulate(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from mmm_toolkit.api import load_model
+    from mmm_toolkit.files import read_mapping_file, read_parameter_file, read_table, step_rows
+    from mmm_toolkit.simulate import (
+        input_matrix,
+        participant_maxima,
+        reset_array,
+        simulate,
+        state_vector,
+    )
+
     loaded = load_model(args.file, args.variant)
     model = loaded.compile()
     theta = model.parameter_vector(read_parameter_file(args.params))
@@ -86,6 +84,8 @@ def _write_meta(
     args: argparse.Namespace, output: Path, normalization: dict[str, float], steps: int, resets: int
 ) -> None:
     """What produced the trajectory, so that it can be reproduced (no randomness involved)."""
+    from mmm_toolkit.files import write_yaml
+
     meta = {
         "tool": f"mmm-toolkit {__version__}",
         "model": str(args.file),

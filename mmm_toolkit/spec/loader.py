@@ -13,6 +13,9 @@ from mmm_toolkit.errors import InputUnreadableError, Location
 
 NodePath = tuple[str | int, ...]
 
+#: Most nodes one file may expand to; aliases can repeat a subtree exponentially often.
+MAX_NODES = 200_000
+
 
 @dataclass
 class Document:
@@ -47,8 +50,15 @@ class _Builder:
         self.locations: dict[NodePath, Location] = {}
         self.duplicates: list[tuple[NodePath, Location]] = []
         self._active: set[int] = set()
+        self._built = 0
 
     def build(self, node: yaml.Node, path: NodePath) -> Any:
+        self._built += 1
+        if self._built > MAX_NODES:
+            raise InputUnreadableError(
+                f"{_location(self.source, node)}: the YAML expands to more than {MAX_NODES} "
+                "values (aliases nested in aliases?); write a smaller file"
+            )
         self.locations.setdefault(path, _location(self.source, node))
         if id(node) in self._active:
             raise InputUnreadableError(
@@ -81,9 +91,24 @@ class _Builder:
         return result
 
 
+def _reader_error(error: yaml.reader.ReaderError, text: str, source: str) -> InputUnreadableError:
+    """A character YAML does not allow, located by line and column."""
+    before = text[: error.position]
+    line = before.count("\n") + 1
+    column = error.position - (before.rfind("\n") + 1) + 1
+    return InputUnreadableError(
+        f"{source}:{line}:{column}: not valid YAML: the character #x{error.character:04x} "
+        "is not allowed (a control character)"
+    )
+
+
 def parse_document(text: str, source: str) -> Document:
     """Parse YAML text; raise InputUnreadableError when it is not a YAML mapping."""
-    loader = yaml.SafeLoader(text)
+    try:
+        # The reader checks every character in its constructor, before any parsing.
+        loader = yaml.SafeLoader(text)
+    except yaml.reader.ReaderError as error:
+        raise _reader_error(error, text, source) from None
     try:
         root = loader.get_single_node()
         if root is None:

@@ -92,7 +92,13 @@ class Parameter(ParameterBase):
     """A parameter: a number (fixed), `estimate`, or a mapping with bounds, initial and scale."""
 
 
-ParameterField = Annotated[Parameter, BeforeValidator(_number_means_fixed)]
+# json_schema_input_type: the JSON Schema describes what users write, shorthands included.
+ParameterField = Annotated[
+    Parameter,
+    BeforeValidator(
+        _number_means_fixed, json_schema_input_type=float | Literal["estimate"] | Parameter
+    ),
+]
 
 
 # --- variables -----------------------------------------------------------------------------
@@ -217,7 +223,10 @@ def _schedule_shorthand(value: Any) -> Any:
     return value
 
 
-ScheduleField = Annotated[Schedule, BeforeValidator(_schedule_shorthand)]
+ScheduleField = Annotated[
+    Schedule,
+    BeforeValidator(_schedule_shorthand, json_schema_input_type=Literal["sign"] | Schedule),
+]
 
 
 class Linkage(ParameterBase):
@@ -231,7 +240,12 @@ class Linkage(ParameterBase):
     )
 
 
-LinkageField = Annotated[Linkage, BeforeValidator(_number_means_fixed)]
+LinkageField = Annotated[
+    Linkage,
+    BeforeValidator(
+        _number_means_fixed, json_schema_input_type=float | Literal["estimate"] | Linkage
+    ),
+]
 
 
 class UpdateOrder(StrEnum):
@@ -311,8 +325,14 @@ def _weight_means_term(value: Any) -> Any:
     return value
 
 
+ObjectiveTermField = Annotated[
+    ObjectiveTerm,
+    BeforeValidator(_weight_means_term, json_schema_input_type=float | ObjectiveTerm),
+]
+
+
 class Objective(StrictModel):
-    terms: dict[str, Annotated[ObjectiveTerm, BeforeValidator(_weight_means_term)]] = Field(
+    terms: dict[str, ObjectiveTermField] = Field(
         default_factory=dict, description="Variable id -> weight in the cost J."
     )
     clip: tuple[float, float] | None = Field(None, description="Clip each value before summing.")

@@ -78,10 +78,16 @@ def piece_labels(schedule: Schedule) -> list[str]:
 
 
 def default_initial(lower: float, upper: float, scale: Scale) -> float:
-    """The middle of the bounds on the search scale."""
-    if scale is Scale.LOG10 and lower > 0:
-        return float(10 ** ((math.log10(lower) + math.log10(upper)) / 2))
-    return (lower + upper) / 2
+    """The middle of the bounds on the search scale (linear when log10 bounds are not positive)."""
+    # Bounds are not checked yet when the table is built (validation reports them from the
+    # table), so reversed, non-positive or extreme bounds must not raise here.
+    if scale is Scale.LOG10 and 0 < lower <= upper < math.inf:
+        try:
+            return float(10 ** ((math.log10(lower) + math.log10(upper)) / 2))
+        except OverflowError:  # both bounds next to the largest float
+            return math.sqrt(lower) * math.sqrt(upper)
+    # Halves first: lower + upper can overflow where their mean does not.
+    return lower / 2 + upper / 2
 
 
 def _info(

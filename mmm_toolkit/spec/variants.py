@@ -10,7 +10,7 @@ import copy
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-from mmm_toolkit.errors import Location, Problem, Severity
+from mmm_toolkit.errors import Problem, Severity
 from mmm_toolkit.spec.loader import Document, NodePath
 from mmm_toolkit.spec.model import OVERLAY_COLLECTIONS
 
@@ -132,7 +132,9 @@ class _Overlay:
         actions = self._collection(("decision", "actions")) or {}
         self._pop(("decision", "actions"), variable_id)
         for action_id, intention_id in list(actions.items()):
-            if intention_id not in intentions:
+            # Overlays are not validated yet: a value that is not an id (even an unhashable
+            # list) is left for the schema stage to report.
+            if isinstance(intention_id, str) and intention_id not in intentions:
                 del actions[action_id]
                 self._pop(("variables",), action_id)
         self._drop_constraints(actions)
@@ -143,7 +145,9 @@ class _Overlay:
             control["constraints"] = [
                 c
                 for c in control["constraints"]
-                if not isinstance(c, dict) or c.get("action") in actions
+                if not isinstance(c, dict)
+                or not isinstance(c.get("action"), str)
+                or c["action"] in actions
             ]
 
     # -- add / replace -------------------------------------------------------------------
@@ -226,7 +230,8 @@ def apply_variants(document: Document, names: Sequence[str]) -> tuple[Document, 
                 Problem(
                     Severity.ERROR,
                     "unknown-variant",
-                    Location(document.source),
+                    # The option has no place in the file; point at the variants it offers.
+                    document.locate(("variants",)),
                     f"the model has no variant '{name}'",
                     f"use one of: {known}",
                 )

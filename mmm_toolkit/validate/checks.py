@@ -580,9 +580,11 @@ def check_control(ctx: Context) -> Iterator[Problem]:
 
 
 def check_unused(ctx: Context) -> Iterator[Problem]:
+    # A link set aside by the schema stage is already reported; its source is not unused.
+    set_aside = {end for key in ctx.invalid_ids for end in split_link(key) or ()}
     for node, data in ctx.graph.nodes(data=True):
         kind: Kind = data["kind"]
-        if kind is Kind.ACTION or ctx.graph.out_degree(node) > 0:
+        if kind is Kind.ACTION or ctx.graph.out_degree(node) > 0 or node in set_aside:
             continue
         if kind is Kind.INPUT and ctx.spec.variables[node].recorded_only:
             continue

@@ -28,19 +28,71 @@ class SchemaResult:
     invalid_ids: set[str] = field(default_factory=set)
 
 
+#: The last part of a pydantic `loc` for an error in a mapping key rather than its value.
+_KEY_MARKER = "[key]"
+
+
+def _key_form(key: Any) -> str | int:
+    """A key as the loader names it in locations: str and int kept, anything else str()."""
+    return key if isinstance(key, str | int) else str(key)
+
+
+def _child(node: Any, part: str | int) -> tuple[bool, Any]:
+    """Whether `part` of a pydantic loc names a child of `node`, and its key as parsed.
+
+    pydantic writes a key that is not a string (YAML `1.5:`, `null:`, a date) as its repr.
+    """
+    if isinstance(node, list):
+        return isinstance(part, int) and 0 <= part < len(node), part
+    if isinstance(node, dict):
+        if part in node:
+            return True, part
+        for key in node:
+            if not isinstance(key, str) and part in (repr(key), str(key)):
+                return True, key
+    return False, None
+
+
+def _resolve(data: Any, path: NodePath) -> Any:
+    node = data
+    for part in path:
+        found, key = _child(node, part)
+        if not found:
+            return None
+        node = node[key]
+    return node
+
+
 def _data_path(data: Any, loc: tuple[int | str, ...]) -> NodePath:
     """The part of a pydantic `loc` that names real nodes (union tags and validators dropped)."""
     path: list[str | int] = []
     node = data
     for index, part in enumerate(loc):
-        last = index == len(loc) - 1
-        in_list = isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node)
-        if (isinstance(node, dict) and part in node) or in_list:
-            path.append(part)
-            node = node[part]
-        elif last and isinstance(node, dict):
+        found, key = _child(node, part)
+        if found:
+            path.append(_key_form(key))
+            node = node[key]
+        elif index == len(loc) - 1 and isinstance(node, dict) and part != _KEY_MARKER:
             path.append(part)
     return tuple(path)
+
+
+def _error_path(data: Any, error: ErrorDetails) -> NodePath:
+    """The node to report: for an unknown union tag, the tag field itself (e.g. `family`)."""
+    path = _data_path(data, error["loc"])
+    if error["type"] == "union_tag_invalid":
+        field_name = str(error.get("ctx", {}).get("discriminator", "")).strip("'")
+        node = _resolve(data, path)
+        if isinstance(node, dict) and field_name in node:
+            return (*path, field_name)
+    return path
+
+
+def _yaml_text(value: Any) -> str:
+    """A scalar as YAML spells it (null, true), so a message shows what the user wrote."""
+    if value is None or isinstance(value, bool):
+        return {None: "null", True: "true", False: "false"}[value]
+    return str(value)
 
 
 def _describe(value: Any) -> str:
@@ -51,15 +103,22 @@ def _describe(value: Any) -> str:
 def _message(error: ErrorDetails, path: NodePath) -> tuple[str, str]:
     kind = error["type"]
     name = str(path[-1]) if path else "document"
+    if kind == "invalid_key" or error["loc"][-1:] == (_KEY_MARKER,):
+        return (
+            f"the key '{_yaml_text(error.get('input'))}' is not a string",
+            "write ids as text; quote a key that YAML reads as a number, date, boolean or null",
+        )
     if kind == "extra_forbidden":
         return f"unknown field '{name}'", "remove it or check its spelling against the schema"
     if kind == "missing":
         return f"missing required field '{name}'", f"add '{name}'"
     if kind == "union_tag_invalid":
-        expected = error.get("ctx", {}).get("expected_tags", "")
+        context = error.get("ctx", {})
+        # The path ends at the tag field (see _error_path); name the element that has it.
+        owner = str(path[-2]) if len(path) > 1 else name
         return (
-            f"'{name}' has an unknown family {_describe(error.get('input'))}",
-            f"use one of {expected}",
+            f"'{owner}' has an unknown {name} {_describe(context.get('tag'))}",
+            f"use one of {context.get('expected_tags', '')}",
         )
     if kind == "union_tag_not_found":
         return f"'{name}' needs a 'family'", "add family: affine | exponential | boolean"
@@ -67,12 +126,12 @@ def _message(error: ErrorDetails, path: NodePath) -> tuple[str, str]:
     return f"'{name}': {text} (got {_describe(error.get('input'))})", "correct the value"
 
 
-def _collection_entry(path: NodePath) -> tuple[tuple[str, ...], str] | None:
-    """The keyed collection and element id that `path` lies in, if any (deepest first)."""
+def _collection_entry(path: NodePath) -> tuple[tuple[str, ...], str | int] | None:
+    """The keyed collection and element key that `path` lies in, if any (deepest first)."""
     for length in range(len(path) - 1, 0, -1):
         prefix = tuple(str(p) for p in path[:length])
         if prefix in OVERLAY_COLLECTIONS:
-            return prefix, str(path[length])
+            return prefix, path[length]
     return None
 
 
@@ -80,13 +139,13 @@ def _set_aside(data: dict[str, Any], path: NodePath) -> str | None:
     entry = _collection_entry(path)
     if entry is None:
         return None
-    collection_path, key = entry
-    node: Any = data
-    for part in collection_path:
-        node = node.get(part) if isinstance(node, dict) else None
-    if isinstance(node, dict) and key in node:
+    collection_path, part = entry
+    node = _resolve(data, collection_path)
+    found, key = _child(node, part)
+    # The key as parsed (1.5, not '1.5'), so that a key of the wrong type is found too.
+    if isinstance(node, dict) and found:
         del node[key]
-        return key
+        return str(part)
     return None
 
 
@@ -101,7 +160,7 @@ def validate_schema(document: Document) -> SchemaResult:
         except ValidationError as exc:
             progressed = False
             for error in exc.errors():
-                path = _data_path(data, error["loc"])
+                path = _error_path(data, error)
                 message, fix = _message(error, path)
                 problems.append(
                     Problem(Severity.ERROR, "schema", document.locate(path), message, fix, path)

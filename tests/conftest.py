@@ -1,0 +1,116 @@
+"""Shared fixtures: the repository root, the shipped model, and small model files in tmp_path."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+SHIPPED_MODEL = REPO_ROOT / "models" / "chess_nao.yaml"
+
+#: A small valid model without warnings: every kind once, a scheduled weight, one intention.
+TINY_MODEL = """\
+mmm: 1
+model:
+  name: tiny
+variables:
+  input.x:
+    concept: an input
+  input.flag:
+    concept: a flag
+    type: boolean
+  rpk.x:
+    concept: reasoned x
+  pk.x:
+    concept: perceived x
+  belief.x:
+    concept: believed x
+    range: [-1, 1]
+    measured: true
+  goal.g:
+    concept: a goal
+    range: [-1, 1]
+    measured: true
+  emotion.e:
+    concept: an emotion
+    range: [-1, 1]
+    measured: true
+  constant.c:
+    concept: a trait
+    value: 1
+  intention.g:
+    concept: intends g
+  action.g:
+    concept: does g
+perception:
+  reasoning:
+    rpk.x <- input.x:
+      family: affine
+      slope: {bounds: [0, 2]}
+    rpk.x <- input.flag:
+      family: boolean
+      if_true: {bounds: [0, 1]}
+      if_false: {bounds: [-1, 0]}
+cognition:
+  self_weights:
+    goal: 0.9
+    emotion: 0.9
+  default_bounds:
+    goal: [-0.5, 0.5]
+    emotion: [-0.5, 0.5]
+  linkages:
+    pk.x <- rpk.x: 1
+    belief.x <- pk.x: 1
+    emotion.e <- belief.x: {schedule: sign}
+    goal.g <- emotion.e: estimate
+    goal.g <- constant.c: estimate
+decision:
+  intentions:
+    intention.g:
+      terms: {goal.g: 1}
+      threshold: {bounds: [-2, 2], initial: 0.5}
+  actions:
+    action.g: intention.g
+"""
+
+WriteYaml = Callable[..., Path]
+
+
+@pytest.fixture
+def repo_root() -> Path:
+    return REPO_ROOT
+
+
+@pytest.fixture
+def shipped_model() -> Path:
+    return SHIPPED_MODEL
+
+
+@pytest.fixture
+def tiny_model_text() -> str:
+    return TINY_MODEL
+
+
+@pytest.fixture
+def write_yaml(tmp_path: Path) -> WriteYaml:
+    """write_yaml(text, name="model.yaml") -> the path of a new file in tmp_path."""
+
+    def write(text: str | bytes, name: str = "model.yaml") -> Path:
+        path = tmp_path / name
+        if isinstance(text, bytes):
+            path.write_bytes(text)
+        else:
+            path.write_text(text, encoding="utf-8")
+        return path
+
+    return write
+
+
+def line_of(text: str, needle: str, occurrence: int = 1) -> int:
+    """1-based line of the `occurrence`-th appearance of `needle` in `text`."""
+    index = -1
+    for _ in range(occurrence):
+        index = text.index(needle, index + 1)
+    return text[:index].count("\n") + 1
