@@ -14,13 +14,22 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[dev,control]'
 	touch $(STAMP)
 
+SHARED ?= ../shared
+
 demo: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/mmm validate $(MODEL)
 	$(BIN)/mmm diagram $(MODEL) -o $(OUT)/chess_nao.svg
-	$(BIN)/mmm params $(MODEL)
 	$(BIN)/mmm params $(MODEL) --variant simplified --variant bias_bored
-	@echo "diagram written to $(OUT)/chess_nao.svg"
+	$(BIN)/mmm chess puzzles mmm_toolkit/contexts/chess/data/puzzles.csv
+	$(BIN)/mmm simulate-cohort $(MODEL) --variant simplified --variant bias_bored \
+		--participants 10 --seed 1 -o $(OUT)/cohort
+	@if [ -d $(SHARED)/data/study_format ]; then \
+		$(BIN)/mmm data import-study $(SHARED)/data/study_format --participant demo01 \
+			-o $(OUT)/demo01.csv && \
+		$(BIN)/mmm data check $(OUT)/demo01.csv --model $(MODEL); \
+	else echo "($(SHARED) not found: the sample participant's import is skipped)"; fi
+	@echo "demo outputs in $(OUT)/: chess_nao.svg, cohort/, demo01.csv"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
