@@ -41,13 +41,11 @@ from __future__ import annotations
 
 import math
 import typing
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
-import numba
 import numpy as np
 import pandas as pd
 import yaml
@@ -432,22 +430,6 @@ def typical_sessions(
     return np.array([points[:length] for points in sessions])
 
 
-@contextmanager
-def single_threaded() -> Iterator[None]:
-    """Run the simulation kernel on one thread in this block.
-
-    A participant takes one small kernel call per data point; waking numba's thread pool for
-    each costs far more than the run itself (10 ms against 0.2 ms per call measured on a busy
-    2-core machine). numba's thread count is per calling thread, so others are not affected.
-    """
-    before = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
-        yield
-    finally:
-        numba.set_num_threads(before)
-
-
 def draw_ground_truth(
     model: CompiledModel,
     protocol: Protocol,
@@ -464,8 +446,7 @@ def draw_ground_truth(
     rng = stream(seed, _PARAMETERS)
     for first in range(0, rule.max_tries, rule.batch):
         candidates = draw_candidates(model, rule, rng, min(rule.batch, rule.max_tries - first))
-        with single_threaded():
-            result = simulate(model, candidates, inputs, initial=start, normalization=normalization)
+        result = simulate(model, candidates, inputs, initial=start, normalization=normalization)
         outside, spread = _screen(model, result, rule)
         accepted = np.flatnonzero((outside <= rule.max_outside) & (spread >= rule.min_std))
         if accepted.size:
@@ -752,8 +733,7 @@ def simulate_participant(
     current, used = truth, [truth.normalization]
     for _ in range(max_iterations):
         context = _Context(current, protocol, scales, answers or AnswerModel(), participant, label)
-        with single_threaded():
-            sessions, true_states, summaries = _play(context, environment, seed)
+        sessions, true_states, summaries = _play(context, environment, seed)
         maxima = _data_maxima(truth.model, sessions)
         converged = maxima == current.normalization
         # A maximum reached only under another normalization makes a cycle: stop there.

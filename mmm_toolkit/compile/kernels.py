@@ -1,9 +1,10 @@
 """The numba kernel that steps a compiled model for a batch of parameter sets and runs.
 
 One call evaluates B parameter sets x R runs x S steps; the (set, run) pairs are independent
-and spread over the cores. Within a run the steps are sequential by nature (each step starts
-from the last one's state), which is why this loop is compiled rather than vectorized: numpy's
-per-call overhead on arrays of a dozen values would dominate a free run.
+and, for large batches, spread over the cores (small ones run on the calling thread, since
+waking the thread pool costs milliseconds). Within a run the steps are sequential by nature
+(each step starts from the last one's state), which is why this loop is compiled rather than
+vectorized: numpy's per-call overhead on arrays of a dozen values would dominate a free run.
 
 Sums follow the order of the model file (self term first, then the linkages as listed), the
 order of the authors' code, so results agree with it to the last bit wherever libm does.
@@ -84,50 +85,70 @@ def _perceive(x, u, theta, perception):  # type: ignore[no-untyped-def]
         x[term_target[k]] += term
 
 
-@numba.njit(cache=True, parallel=True)
-def run_kernel(  # type: ignore[no-untyped-def]
-    theta,  # (B, P)
-    perceived,  # (R, S, n_inputs), normalized
-    initial,  # (R, n_slots)
-    reset_values,  # (R, S, n_slots), NaN = keep the model's value
-    reset_mask,  # (R, S)
-    iterations,
-    pk_each_iteration,
-    perception,
-    cog,
-    links,
-    sbp,
-    tbp,
-    out,  # (B, R, S, n_slots)
-):
-    n_sets, n_runs, n_steps = theta.shape[0], perceived.shape[0], perceived.shape[1]
+@numba.njit(cache=True, inline="always")
+def _run_jobs(first, last, arguments):  # type: ignore[no-untyped-def]
+    """Jobs first..last-1 of the (set, run) pairs, with buffers allocated once.
+
+    arguments: theta (B, P); perceived (R, S, n_inputs), normalized; initial (R, n_slots);
+    reset_values (R, S, n_slots), NaN = keep the model's value; reset_mask (R, S);
+    iterations; pk_each_iteration; the perception, cognition and linkage tables; the
+    source and target breakpoints; out (B, R, S, n_slots).
+    """
+    theta, perceived, initial, reset_values, reset_mask = arguments[:5]
+    iterations, pk_each_iteration, perception, cog, links, sbp, tbp, out = arguments[5:]
+    n_runs, n_steps = perceived.shape[0], perceived.shape[1]
     n_slots = initial.shape[1]
-    # Chunks of (set, run) jobs, so that each thread allocates its buffers once.
-    n_jobs = n_sets * n_runs
-    n_chunks = min(n_jobs, 64)
+    x = np.empty(n_slots)
+    scratch = np.empty(n_slots)
+    for job in range(first, last):
+        b = job // n_runs
+        r = job % n_runs
+        th = theta[b]
+        x[:] = initial[r]
+        _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
+        for s in range(n_steps):
+            if reset_mask[r, s]:
+                for j in range(n_slots):
+                    v = reset_values[r, s, j]
+                    if not math.isnan(v):
+                        x[j] = v
+                _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
+            _perceive(x, perceived[r, s], th, perception)
+            for it in range(iterations):
+                if it == 0 or pk_each_iteration:
+                    _stage(x, scratch, th, STAGE_PK, cog, links, sbp, tbp)
+                _stage(x, scratch, th, STAGE_STATES, cog, links, sbp, tbp)
+                _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
+            out[b, r, s] = x
+
+
+@numba.njit(cache=True)
+def _serial_kernel(n_jobs, arguments):  # type: ignore[no-untyped-def]
+    _run_jobs(0, n_jobs, arguments)
+
+
+@numba.njit(cache=True, parallel=True)
+def _parallel_kernel(n_jobs, arguments):  # type: ignore[no-untyped-def]
+    # A parallel loop cannot capture tuples, only arrays and scalars: unpack every table
+    # here and pack them again inside the loop.
+    theta, perceived, initial, reset_values, reset_mask = arguments[:5]
+    iterations, pk_each_iteration, perception, cog, links, sbp, tbp, out = arguments[5:]
+    p0, p1, p2, p3, p4 = perception
+    c0, c1, c2, c3 = cog
+    l0, l1, l2, l3, l4, l5 = links
+    n_chunks = min(n_jobs, CHUNKS)
     for chunk in numba.prange(n_chunks):
-        x = np.empty(n_slots)
-        scratch = np.empty(n_slots)
-        for job in range(chunk * n_jobs // n_chunks, (chunk + 1) * n_jobs // n_chunks):
-            b = job // n_runs
-            r = job % n_runs
-            th = theta[b]
-            x[:] = initial[r]
-            _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
-            for s in range(n_steps):
-                if reset_mask[r, s]:
-                    for j in range(n_slots):
-                        v = reset_values[r, s, j]
-                        if not math.isnan(v):
-                            x[j] = v
-                    _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
-                _perceive(x, perceived[r, s], th, perception)
-                for it in range(iterations):
-                    if it == 0 or pk_each_iteration:
-                        _stage(x, scratch, th, STAGE_PK, cog, links, sbp, tbp)
-                    _stage(x, scratch, th, STAGE_STATES, cog, links, sbp, tbp)
-                    _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
-                out[b, r, s] = x
+        packed = (
+            theta, perceived, initial, reset_values, reset_mask, iterations, pk_each_iteration,
+            (p0, p1, p2, p3, p4), (c0, c1, c2, c3), (l0, l1, l2, l3, l4, l5), sbp, tbp, out,
+        )  # fmt: skip
+        _run_jobs(chunk * n_jobs // n_chunks, (chunk + 1) * n_jobs // n_chunks, packed)
+
+
+#: Chunks of (set, run) jobs that the parallel kernel spreads over the threads.
+CHUNKS = 64
+#: Below this many run-steps, waking the thread pool costs more than it saves.
+PARALLEL_WORK = 20_000
 
 
 def _kernel_array(array: np.ndarray, dtype: type) -> np.ndarray:
@@ -147,7 +168,9 @@ def run(
     per, cog, links = model.perception, model.cognition, model.linkages
     n_sets, (n_runs, n_steps) = theta.shape[0], perceived.shape[:2]
     out = np.empty((n_sets, n_runs, n_steps, len(model.slots)))
-    run_kernel(
+    n_jobs = n_sets * n_runs
+    kernel = _parallel_kernel if n_jobs * n_steps >= PARALLEL_WORK else _serial_kernel
+    arguments = (
         _kernel_array(theta, np.float64),
         _kernel_array(perceived, np.float64),
         _kernel_array(initial, np.float64),
@@ -169,4 +192,5 @@ def run(
         links.target_bp,
         out,
     )
+    kernel(n_jobs, arguments)
     return out
