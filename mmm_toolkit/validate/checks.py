@@ -5,6 +5,7 @@ Each check is a function from the context to problems; CHECKS lists them in repo
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from collections.abc import Callable, Iterator
@@ -43,6 +44,11 @@ LINKAGE_SOURCES: dict[Kind, frozenset[Kind]] = {
 }
 
 
+def _a(kind: Kind) -> str:
+    article = "an" if kind.value[0] in "aeiou" else "a"
+    return f"{article} {kind.value}"
+
+
 @dataclass
 class Context:
     spec: ModelSpec
@@ -62,6 +68,11 @@ class Context:
 
     def declared(self, variable_id: str) -> bool:
         return variable_id in self.spec.variables
+
+    def did_you_mean(self, variable_id: str) -> str:
+        """' (did you mean ...?)' with the closest declared ids, or nothing."""
+        close = difflib.get_close_matches(variable_id, list(self.spec.variables), n=2, cutoff=0.8)
+        return f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
 
     def unknown(self, variable_id: str) -> bool:
         """Not declared, and not merely set aside by the schema stage (already reported)."""
@@ -211,7 +222,7 @@ def check_access(ctx: Context) -> Iterator[Problem]:
                     "unknown-id",
                     path,
                     f"'{flag}' is not a declared variable",
-                    "declare it as a boolean input",
+                    f"declare it as a boolean input{ctx.did_you_mean(flag)}",
                 )
         elif kind_of(flag) is not Kind.INPUT or flag_variable.type is not VariableType.BOOLEAN:
             yield ctx.problem(
@@ -243,7 +254,7 @@ def _link_ends(
                 "unknown-id",
                 path,
                 f"the {role} '{end}' of {what} '{key}' is not a declared variable",
-                f"declare '{end}' under variables, or correct the id",
+                f"declare '{end}' under variables, or correct the id{ctx.did_you_mean(end)}",
             )
     if not dangling:
         yield link
@@ -337,8 +348,8 @@ def _module_order(
         yield ctx.problem(
             "module-order",
             path,
-            f"'{key}' runs against the module order: a {source_kind.value} cannot influence "
-            f"a {target_kind.value} directly",
+            f"'{key}' runs against the module order: {_a(source_kind)} cannot influence "
+            f"{_a(target_kind)} directly",
             f"the sources of a {target_kind.value} may be: {names}",
         )
 
@@ -483,7 +494,10 @@ def check_decision(ctx: Context) -> Iterator[Problem]:
             where = (*path, "terms", state_id)
             if ctx.unknown(state_id):
                 yield ctx.problem(
-                    "unknown-id", where, f"'{state_id}' is not a declared variable", ""
+                    "unknown-id",
+                    where,
+                    f"'{state_id}' is not a declared variable",
+                    f"declare it or correct the id{ctx.did_you_mean(state_id)}",
                 )
             elif ctx.declared(state_id) and kind_of(state_id) not in (Kind.BELIEF, Kind.GOAL):
                 yield ctx.problem(
@@ -566,7 +580,10 @@ def check_control(ctx: Context) -> Iterator[Problem]:
         if ctx.unknown(variable_id):
             path = ("control", "objective", "terms", variable_id)
             yield ctx.problem(
-                "unknown-id", path, f"the objective uses the unknown '{variable_id}'", ""
+                "unknown-id",
+                path,
+                f"the objective uses the unknown '{variable_id}'",
+                f"correct the id{ctx.did_you_mean(variable_id)}",
             )
     for index, constraint in enumerate(control.constraints):
         if constraint.action not in ctx.spec.decision.actions:
