@@ -64,9 +64,11 @@ def free_run_us_per_step(model: CompiledModel, rng: np.random.Generator) -> floa
     return _best_of(lambda: simulate(model, theta, inputs), repeats=5, number=200) / 200 * 1e6
 
 
-def cost_eval_us_per_set(model: CompiledModel, rng: np.random.Generator, batch: int) -> float:
-    inputs = _random_inputs(model, rng, 101)
-    measured = _measured(model, rng, 101)
+def cost_eval_us_per_set(
+    model: CompiledModel, rng: np.random.Generator, batch: int, points: int = 100
+) -> float:
+    inputs = _random_inputs(model, rng, points + 1)
+    measured = _measured(model, rng, points + 1)
     theta = _random_sets(model, rng, batch)
 
     def cost() -> np.ndarray:
@@ -92,6 +94,7 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     model = load_model(MODEL).compile()
+    simplified = load_model(MODEL, ["simplified", "bias_bored"]).compile()
     rng = np.random.default_rng(SEED)
     results = {
         "model": "chess_nao (complete, 35 parameters)",
@@ -99,6 +102,16 @@ def main() -> None:
         "free_run_us_per_step": free_run_us_per_step(model, rng),
         "cost_eval_us_per_set": {str(b): cost_eval_us_per_set(model, rng, b) for b in (1, 32, 256)},
         "peak_mib": peak_mib(model, rng),
+        # The authors' setting: 63 training points; their code needs 4.7 ms (simplified
+        # model) and 9.9 ms (complete) per evaluation of one parameter set.
+        "authors_setting_us_per_set": {
+            "complete_63_points": {
+                str(b): cost_eval_us_per_set(model, rng, b, 63) for b in (1, 256)
+            },
+            "simplified_63_points": {
+                str(b): cost_eval_us_per_set(simplified, rng, b, 63) for b in (1, 256)
+            },
+        },
         "max_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
     if args.json:
@@ -109,6 +122,9 @@ def main() -> None:
     for batch, value in results["cost_eval_us_per_set"].items():  # type: ignore[attr-defined]
         print(f"cost eval (100 pts), batch {batch:>3}  {value:.2f} us per set")
     print(f"peak traced MiB (4096 x 200)   {results['peak_mib']:.1f}")
+    for name, by_batch in results["authors_setting_us_per_set"].items():  # type: ignore[attr-defined]
+        for batch, value in by_batch.items():
+            print(f"{name}, batch {batch:>3}  {value:.2f} us per set")
     print(f"max RSS MiB (whole process)    {results['max_rss_mib']:.1f}")
 
 

@@ -24,6 +24,9 @@ COMMAND_MODULES = (
 
 Handler = Callable[[argparse.Namespace], int]
 
+#: Exit code of an unexpected exception (BSD sysexits' EX_SOFTWARE).
+INTERNAL_ERROR = 70
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -39,10 +42,15 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    handler: Handler | None = getattr(args, "func", None)
-    if handler is None:
+    if getattr(args, "func", None) is None:
         parser.print_help(sys.stderr)
         return 2
+    return dispatch(args)
+
+
+def dispatch(args: argparse.Namespace) -> int:
+    """Run the command's handler; every way it can end becomes an exit code and one line."""
+    handler: Handler = args.func
     try:
         return handler(args)
     except MMMError as error:
@@ -55,6 +63,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         # The reader went away (e.g. `mmm params ... | head`): not an error of ours.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except Exception as error:  # a bug of ours: one line for the user, the trace on request
+        if os.environ.get("MMM_DEBUG"):
+            raise
+        print(
+            f"mmm {args.command}: internal error ({type(error).__name__}: {error}); "
+            "please report it, with MMM_DEBUG=1 for the traceback",
+            file=sys.stderr,
+        )
+        return INTERNAL_ERROR
 
 
 if __name__ == "__main__":
