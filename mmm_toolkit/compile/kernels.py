@@ -105,7 +105,8 @@ def _run_jobs(first, last, arguments):  # type: ignore[no-untyped-def]
         r = job % n_runs
         th = theta[b]
         x[:] = initial[r]
-        _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
+        if n_steps == 0 or not reset_mask[r, 0]:  # a reset before step 1 recomputes it anyway
+            _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
         for s in range(n_steps):
             if reset_mask[r, s]:
                 for j in range(n_slots):
