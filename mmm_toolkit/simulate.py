@@ -312,9 +312,8 @@ def prediction_errors(
     """Weighted sum of squared errors over the measured variables, per parameter set (B,)."""
     horizon = predictions.shape[2]
     windows = np.arange(1, predictions.shape[1] + 1)
-    slots = model.measured_slots
-    target = measured[windows[:, None] + np.arange(horizon)[None, :]][..., slots]
-    residual = predictions[..., slots] - target[None]
-    np.nan_to_num(residual, copy=False, nan=0.0)
+    target = measured[windows[:, None] + np.arange(horizon)[None, :]]
     weight = np.ones(horizon) if weights is None else np.asarray(weights, dtype=np.float64)
-    return np.asarray(np.einsum("bwhm,bwhm,h->b", residual, residual, weight), dtype=np.float64)
+    if weight.shape != (horizon,):
+        raise DataError(f"{len(weight)} horizon weights for a horizon of {horizon}")
+    return kernels.weighted_sse(predictions, target, model.measured_slots, weight)

@@ -330,3 +330,24 @@ def test_inputs_must_be_complete(toy: CompiledModel) -> None:
 def test_study_normalization_replaces_zero_by_one(toy: CompiledModel) -> None:
     assert participant_maxima(toy, np.array([[0.0, 1.0], [0.0, 0.0]])) == {"input.effort": 1.0}
     assert participant_maxima(toy, np.array([[2.5, 1.0], [4.0, 0.0]])) == {"input.effort": 4.0}
+
+
+def test_horizon_weights_must_match_the_horizon(toy: CompiledModel) -> None:
+    theta = toy.parameter_vector(VALUES)
+    raw = np.array([[1.0, 0.0]] * 4)
+    measured = np.zeros((4, len(toy.slots)))
+    predictions = teacher_forced(toy, theta, raw, measured, horizon=2)
+    with pytest.raises(DataError, match="3 horizon weights for a horizon of 2"):
+        prediction_errors(toy, predictions, measured, weights=[0.5, 0.3, 0.2])
+
+
+def test_unmeasured_points_do_not_score(toy: CompiledModel) -> None:
+    theta = toy.parameter_vector(VALUES)
+    raw = np.array([[1.0, 0.0]] * 3)
+    measured = np.full((3, len(toy.slots)), np.nan)
+    measured[:, toy.state_slots] = 0.0
+    full = prediction_errors(toy, teacher_forced(toy, theta, raw, measured), measured)[0]
+    measured[2, toy.slot("goal.rest")] = np.nan
+    predictions = teacher_forced(toy, theta, raw, measured)
+    partial = prediction_errors(toy, predictions, measured)[0]
+    assert partial == pytest.approx(full - predictions[0, 1, 0, toy.slot("goal.rest")] ** 2)
