@@ -78,9 +78,9 @@ def cost_eval_us_per_set(
     return _best_of(cost, repeats=5, number=number) / batch * 1e6
 
 
-def peak_mib(model: CompiledModel, rng: np.random.Generator) -> float:
+def peak_mib(model: CompiledModel, rng: np.random.Generator, batch: int = 4096) -> float:
     inputs = _random_inputs(model, rng, 200)
-    theta = _random_sets(model, rng, 4096)
+    theta = _random_sets(model, rng, batch)
     simulate(model, theta[:2], inputs)
     tracemalloc.start()
     simulate(model, theta, inputs)
@@ -102,6 +102,7 @@ def main() -> None:
         "free_run_us_per_step": free_run_us_per_step(model, rng),
         "cost_eval_us_per_set": {str(b): cost_eval_us_per_set(model, rng, b) for b in (1, 32, 256)},
         "peak_mib": peak_mib(model, rng),
+        "peak_mib_by_batch_200_steps": {str(b): peak_mib(model, rng, b) for b in (256, 1024)},
         # The authors' setting: 63 training points; their code needs 4.7 ms (simplified
         # model) and 9.9 ms (complete) per evaluation of one parameter set.
         "authors_setting_us_per_set": {
@@ -122,6 +123,8 @@ def main() -> None:
     for batch, value in results["cost_eval_us_per_set"].items():  # type: ignore[attr-defined]
         print(f"cost eval (100 pts), batch {batch:>3}  {value:.2f} us per set")
     print(f"peak traced MiB (4096 x 200)   {results['peak_mib']:.1f}")
+    for batch, value in results["peak_mib_by_batch_200_steps"].items():  # type: ignore[attr-defined]
+        print(f"peak traced MiB ({batch:>4} x 200)   {value:.1f}")
     for name, by_batch in results["authors_setting_us_per_set"].items():  # type: ignore[attr-defined]
         for batch, value in by_batch.items():
             print(f"{name}, batch {batch:>3}  {value:.2f} us per set")

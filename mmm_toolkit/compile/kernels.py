@@ -149,7 +149,7 @@ def _parallel_kernel(n_jobs, arguments):  # type: ignore[no-untyped-def]
 #: Chunks of (set, run) jobs that the parallel kernel spreads over the threads.
 CHUNKS = 64
 #: Below this many run-steps, waking the thread pool costs more than it saves.
-PARALLEL_WORK = 20_000
+PARALLEL_WORK = 2_000
 
 
 @numba.njit(cache=True)
