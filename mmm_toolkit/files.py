@@ -14,12 +14,10 @@ import pandas as pd
 import yaml
 
 from mmm_toolkit.errors import DataError, InputUnreadableError, ParameterError
-from mmm_toolkit.spec.loader import Document, load_document
+from mmm_toolkit.spec.loader import Document, NodePath, load_document
 
 
-def _numbers(
-    document: Document, mapping: Any, path: tuple[str, ...], what: str
-) -> dict[str, float]:
+def _numbers(document: Document, mapping: Any, path: NodePath, what: str) -> dict[str, float]:
     if not isinstance(mapping, dict):
         location = document.locate(path)
         raise ParameterError(f"{location}: {what} must be a mapping of id: number")
@@ -48,10 +46,24 @@ def read_parameter_file(path: str | Path) -> dict[str, float]:
     return values
 
 
-def read_mapping_file(path: str | Path, what: str) -> dict[str, float]:
-    """A flat mapping of id: number, such as an initial state or a normalization."""
+def read_mapping_file(
+    path: str | Path, what: str, section: tuple[str | int, ...] = ()
+) -> dict[str, float]:
+    """A mapping of id: number, such as an initial state or a normalization.
+
+    With `section`, a file that has that section (e.g. a ground truth's `normalization` or
+    `initial_states: {1: ...}`) is read there; a flat file is read whole.
+    """
     document = load_document(path)
-    return _numbers(document, document.data, (), what)
+    node: Any = document.data
+    if section and isinstance(node, dict) and section[0] in node:
+        for index, key in enumerate(section):
+            if not isinstance(node, dict) or key not in node:
+                where = document.locate(section[:index])
+                raise ParameterError(f"{where}: {what}: no entry '{key}' under this section")
+            node = node[key]
+        return _numbers(document, node, section, what)
+    return _numbers(document, node, (), what)
 
 
 def write_yaml(path: str | Path, data: dict[str, Any], header: str = "") -> None:

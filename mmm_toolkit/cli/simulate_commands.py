@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mmm_toolkit import __version__
+from mmm_toolkit.errors import DataError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 # The library (numpy, pandas, numba) is imported in the handler: every `mmm` call builds the
 # whole parser, and start-up should stay fast for the commands that never simulate.
@@ -22,6 +27,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument("--variant", action="append", default=[], help="variant (repeatable)")
     parser.add_argument("--params", required=True, help="parameter values by id (YAML)")
     parser.add_argument("--inputs", required=True, help="inputs table (CSV/Parquet), a row a step")
+    parser.add_argument(
+        "--session",
+        type=int,
+        help="of a tidy session file: simulate this session's data points (help and quit rows "
+        "are left out); initial states and normalization may then come from a ground truth",
+    )
     parser.add_argument("--initial-state", help="initial state values by id (YAML)")
     parser.add_argument("--resets", help="table of state values to impose before steps (CSV)")
     parser.add_argument(
@@ -49,15 +60,20 @@ def run_simulate(args: argparse.Namespace) -> int:
     model = loaded.compile()
     theta = model.parameter_vector(read_parameter_file(args.params))
     table = read_table(args.inputs)
+    if args.session is not None:
+        table = session_points(table, args.session, args.inputs)
     inputs = input_matrix(model, table)
     normalization = (
-        read_mapping_file(args.normalization, "a normalization")
+        read_mapping_file(args.normalization, "a normalization", ("normalization",))
         if args.normalization
         else participant_maxima(model, inputs)
     )
+    section = ("initial_states", args.session) if args.session is not None else ()
     initial = state_vector(
         model,
-        read_mapping_file(args.initial_state, "an initial state") if args.initial_state else None,
+        read_mapping_file(args.initial_state, "an initial state", section)
+        if args.initial_state
+        else None,
     )
     resets = step_rows(read_table(args.resets), len(inputs), args.resets) if args.resets else {}
     reset_values, reset_mask = reset_array(model, resets, len(inputs))
@@ -80,6 +96,20 @@ def run_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def session_points(table: pd.DataFrame, session: int, source: str) -> pd.DataFrame:
+    """The data points of one session of a tidy session table."""
+    from mmm_toolkit.data.sessions import data_points
+
+    if "session" not in table.columns:
+        raise DataError(f"{source}: --session needs a 'session' column (the tidy format)")
+    rows = table[table["session"] == session]
+    points = data_points(rows) if "kind" in rows.columns else rows
+    if points.empty:
+        known = ", ".join(str(s) for s in sorted(table["session"].unique()))
+        raise DataError(f"{source}: no data points of session {session} (sessions: {known})")
+    return points
+
+
 def _write_meta(
     args: argparse.Namespace, output: Path, normalization: dict[str, float], steps: int, resets: int
 ) -> None:
@@ -92,6 +122,7 @@ def _write_meta(
         "variants": list(args.variant),
         "parameters": str(args.params),
         "inputs": str(args.inputs),
+        "session": args.session,
         "initial_state": args.initial_state,
         "resets": args.resets,
         "steps": steps,

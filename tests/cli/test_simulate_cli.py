@@ -108,3 +108,34 @@ def test_missing_inputs_file_is_unreadable(
     (tmp_path / "in.csv").unlink()
     assert main(args) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_a_simulated_participant_round_trips(tmp_path: Path) -> None:
+    """simulate-cohort's data and truth, fed back to `mmm simulate`, give its true states."""
+    cohort = tmp_path / "cohort"
+    assert main(["simulate-cohort", str(MODEL), "--participants", "1", "--seed", "3",
+                 "-o", str(cohort)]) == 0  # fmt: skip
+    (participant,) = [p for p in cohort.iterdir() if p.is_dir()]
+    truth = participant / "truth.yaml"
+    out = tmp_path / "s2.csv"
+    assert main(["simulate", str(MODEL), "--params", str(truth),
+                 "--inputs", str(participant / "sessions.csv"), "--session", "2",
+                 "--initial-state", str(truth), "--normalization", str(truth),
+                 "-o", str(out)]) == 0  # fmt: skip
+    true_rows = [r for r in csv.DictReader((participant / "true_states.csv").open())]
+    expected = [r for r in true_rows if r["session"] == "2"]
+    got = list(csv.DictReader(out.open()))
+    assert len(got) == len(expected) > 0
+    for row, true in zip(got, expected, strict=True):
+        for variable_id in ("belief.game_difficulty", "goal.quit_game", "emotion.bored"):
+            assert float(row[variable_id]) == pytest.approx(float(true[variable_id]), abs=1e-9)
+    assert yaml.safe_load((tmp_path / "s2.meta.yaml").read_text())["session"] == 2
+
+
+def test_unknown_session(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    _, args = _golden_files(tmp_path)
+    table = tmp_path / "in.csv"
+    rows = table.read_text().splitlines()
+    table.write_text("\n".join([rows[0] + ",session", *(r + ",1" for r in rows[1:])]) + "\n")
+    assert main([*args, "--session", "4"]) == 1
+    assert "no data points of session 4 (sessions: 1)" in capsys.readouterr().err
