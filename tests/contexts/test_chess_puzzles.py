@@ -7,6 +7,7 @@ import os
 import re
 from pathlib import Path
 
+import chess
 import numpy as np
 import pytest
 
@@ -28,7 +29,9 @@ from mmm_toolkit.contexts.chess.puzzles import (
     shipped_puzzles,
     theme_name,
 )
+from mmm_toolkit.contexts.chess.terminal import planned_levels, shortfalls, training_protocol
 from mmm_toolkit.errors import ContextError, InputUnreadableError
+from mmm_toolkit.protocol import expand_session
 
 SAMPLE = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "lichess_sample.csv"
 HEADER = "PuzzleId,FEN,Moves,Rating,RatingDeviation,Popularity,NbPlays,Themes,GameUrl,OpeningTags"
@@ -87,9 +90,44 @@ def test_puzzle_level_follows_rating() -> None:
 def test_shipped_set_is_valid_and_covers_every_level() -> None:
     shipped = shipped_puzzles()
     assert shipped.invalid == ()
-    assert all(n >= 3 for n in shipped.count_by_level().values())
+    # A training session needs up to 12 puzzles of one level (see the session test below).
+    assert all(n >= 12 for n in shipped.count_by_level().values())
     assert shipped.unrated == 0
     assert all(re.fullmatch(r"mmm\d{4}", p.id) for p in shipped.puzzles)
+
+
+def test_shipped_set_supports_a_full_session_of_each_training_schedule() -> None:
+    protocol = training_protocol()
+    puzzles = shipped_puzzles().puzzles
+    for spec in protocol.sessions:
+        for seed in range(3):
+            rng = np.random.default_rng(seed)
+            plan = expand_session(protocol, spec.session, rng)
+            assert len(plan.episodes) == protocol.max_episodes == 30
+            assert max(planned_levels(plan.episodes).values()) == 12
+            pool = PuzzlePool(puzzles)
+            assert shortfalls(pool, plan.episodes) == []
+            drawn = [pool.draw(episode.difficulty, rng) for episode in plan.episodes]
+            assert [p.level for p in drawn] == [e.difficulty for e in plan.episodes]
+            assert len({p.id for p in drawn}) == len(drawn), f"a repeat in session {spec.session}"
+
+
+def _position_keys(board: chess.Board) -> set[str]:
+    """The position with the side to move, and its colour-mirrored and left-right images."""
+    keys = set()
+    for colour in (board, board.mirror()):
+        for image in (colour, colour.transform(chess.flip_horizontal)):
+            keys.add(f"{image.board_fen()} {'w' if image.turn else 'b'}")
+    return keys
+
+
+def test_shipped_set_positions_are_all_different() -> None:
+    seen: dict[str, str] = {}
+    for puzzle in shipped_puzzles().puzzles:
+        keys = _position_keys(puzzle.start_board())
+        clash = sorted({seen[key] for key in keys if key in seen})
+        assert not clash, f"{puzzle.id} repeats or mirrors {', '.join(clash)}"
+        seen.update(dict.fromkeys(keys, puzzle.id))
 
 
 def test_shipped_set_half_moves_match_the_level_table() -> None:
@@ -100,16 +138,19 @@ def test_shipped_set_half_moves_match_the_level_table() -> None:
 
 
 def test_shipped_set_lines_are_forced_mates() -> None:
-    # Proving the mates in 5 and 6 takes tens of seconds in pure Python; they were proved when
-    # the set was composed and are proved again with MMM_CHESS_FULL_CHECK=1.
-    deepest = 6 if os.environ.get("MMM_CHESS_FULL_CHECK") else 4
+    # The pure-Python proofs of the mates in 5 and 6, and of the uniqueness of every non-final
+    # move of the mates in 3 and 4, take minutes; they were made when the set was composed and
+    # are made again with MMM_CHESS_FULL_CHECK=1. (The mates in 5 and 6 were checked for
+    # uniqueness with Stockfish then, which is no dependency of the tests.) The default run
+    # proves the mates in up to 4 along their lines and the mates in 2 unique, in 1-2 s.
+    full = bool(os.environ.get("MMM_CHESS_FULL_CHECK"))
+    deepest, unique_up_to = (6, 4) if full else (4, 2)
     for puzzle in shipped_puzzles().puzzles:
         assert "mate" in puzzle.themes
         # Lichess tags every mate in 5 or more as mateIn5.
         assert f"mateIn{min(puzzle.n_player_moves, 5)}" in puzzle.themes
         if puzzle.n_player_moves <= deepest:
-            # Uniqueness of every non-final move only for the short ones, for speed.
-            unique = puzzle.n_player_moves <= 3
+            unique = puzzle.n_player_moves <= unique_up_to
             assert mate_line_problem(puzzle, unique=unique) is None, puzzle.id
 
 

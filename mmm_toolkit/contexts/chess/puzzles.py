@@ -258,7 +258,10 @@ def load_puzzles(path: str | Path) -> PuzzleFile:
 
 
 def shipped_puzzles() -> PuzzleFile:
-    """The puzzle set shipped with the toolkit (at least 3 puzzles per level, all valid)."""
+    """The puzzle set shipped with the toolkit (at least 12 puzzles per level, all valid).
+
+    Twelve is the most a 30-puzzle training session needs of one level.
+    """
     resource = resources.files(__package__ or "mmm_toolkit.contexts.chess") / SHIPPED_PUZZLES
     return parse_puzzles(resource.read_text(encoding="utf-8"), f"<shipped {SHIPPED_PUZZLES}>")
 
