@@ -14,7 +14,6 @@ import pytest
 from mmm_toolkit.cli.main import main
 from mmm_toolkit.contexts.chess.compose import is_forced_mate, mate_line_problem, mating_moves
 from mmm_toolkit.contexts.chess.puzzles import (
-    HALF_MOVES_BY_LEVEL,
     LEVELS,
     RATING_BANDS,
     Outcome,
@@ -29,6 +28,7 @@ from mmm_toolkit.contexts.chess.puzzles import (
     shipped_puzzles,
     theme_name,
 )
+from mmm_toolkit.contexts.chess.study_import import HALF_MOVES_BY_LEVEL
 from mmm_toolkit.contexts.chess.terminal import planned_levels, shortfalls, training_protocol
 from mmm_toolkit.errors import ContextError, InputUnreadableError
 from mmm_toolkit.protocol import expand_session
@@ -131,7 +131,7 @@ def test_shipped_set_positions_are_all_different() -> None:
 
 
 def test_shipped_set_half_moves_match_the_level_table() -> None:
-    allowed = dict(HALF_MOVES_BY_LEVEL)
+    allowed = HALF_MOVES_BY_LEVEL
     for puzzle in shipped_puzzles().puzzles:
         assert puzzle.level is not None
         assert puzzle.n_half_moves in allowed[puzzle.level], puzzle.id

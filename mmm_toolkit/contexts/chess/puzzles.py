@@ -48,16 +48,6 @@ RATING_BANDS: tuple[tuple[int, int, int], ...] = (
 )
 LEVELS: tuple[int, ...] = tuple(level for level, _, _ in RATING_BANDS)
 
-# (level, allowed half-move counts after the set-up move) of the study's puzzle pools.
-HALF_MOVES_BY_LEVEL: tuple[tuple[int, tuple[int, ...]], ...] = (
-    (0, (3,)),
-    (1, (3,)),
-    (2, (5,)),
-    (3, (5, 7)),
-    (4, (7, 9)),
-    (5, (9, 11)),
-)
-
 SHIPPED_PUZZLES = "data/puzzles.csv"
 
 
