@@ -303,17 +303,47 @@ def teacher_forced(
     return kernels.run(model, batch, perceived, start, reset_values, mask)
 
 
+def gathered_residuals(
+    values: FloatArray,
+    window: np.ndarray,
+    step: np.ndarray,
+    slot: np.ndarray,
+    target: FloatArray,
+    sqrt_weight: FloatArray,
+) -> FloatArray:
+    """sqrt(weight) * (predicted - target) per entry, (B, m), from values (B, R, S, n_slots)."""
+    return (values[:, window, step, slot] - target) * sqrt_weight
+
+
 def prediction_errors(
     model: CompiledModel,
     predictions: FloatArray,
     measured: FloatArray,
     weights: Sequence[float] | None = None,
 ) -> FloatArray:
-    """Weighted sum of squared errors over the measured variables, per parameter set (B,)."""
+    """Weighted sum of squared errors over the measured variables, per parameter set (B,).
+
+    The reduction of the residuals (one per window, step and answered measured variable).
+    """
     horizon = predictions.shape[2]
     windows = np.arange(1, predictions.shape[1] + 1)
-    target = measured[windows[:, None] + np.arange(horizon)[None, :]]
+    target = measured[windows[:, None] + np.arange(horizon)[None, :]][..., model.measured_slots]
     weight = np.ones(horizon) if weights is None else np.asarray(weights, dtype=np.float64)
     if weight.shape != (horizon,):
         raise DataError(f"{len(weight)} horizon weights for a horizon of {horizon}")
-    return kernels.weighted_sse(predictions, target, model.measured_slots, weight)
+    window, step, column = np.nonzero(np.isfinite(target))
+    residuals = gathered_residuals(
+        predictions,
+        window,
+        step,
+        model.measured_slots[column],
+        target[window, step, column],
+        np.sqrt(weight[step]),
+    )
+    return sum_of_squares(residuals)
+
+
+def sum_of_squares(residuals: FloatArray) -> FloatArray:
+    """Per parameter set, the sum of squared residuals (B,) of (B, m)."""
+    result: FloatArray = np.einsum("bm,bm->b", residuals, residuals)
+    return result

@@ -82,6 +82,8 @@ variables:
     concept: Nao offered a reward (hidden, never asked)
     range: [-1, 1]
     initial: -1
+    # Identification resets it as the authors do: +1 after a reward, else -1.
+    teacher_forcing: {input: input.reward_given, if_true: 1, if_false: -1}
   goal.quit_game:
     concept: Wants to quit the session
     range: [-1, 1]

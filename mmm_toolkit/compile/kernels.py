@@ -152,38 +152,6 @@ CHUNKS = 64
 PARALLEL_WORK = 2_000
 
 
-@numba.njit(cache=True)
-def _weighted_sse(predictions, target, slots, weights, out):  # type: ignore[no-untyped-def]
-    n_sets, n_windows, horizon = predictions.shape[:3]
-    for b in range(n_sets):
-        total = 0.0
-        for w in range(n_windows):
-            for h in range(horizon):
-                step = 0.0
-                for slot in slots:
-                    value = target[w, h, slot]
-                    if not math.isnan(value):  # not measured at this point
-                        error = predictions[b, w, h, slot] - value
-                        step += error * error
-                total += weights[h] * step
-        out[b] = total
-
-
-def weighted_sse(
-    predictions: FloatArray, target: FloatArray, slots: np.ndarray, weights: FloatArray
-) -> FloatArray:
-    """Per parameter set, sum over windows and steps of weight[h] * squared errors (B,)."""
-    out = np.empty(predictions.shape[0])
-    _weighted_sse(
-        _kernel_array(predictions, np.float64),
-        _kernel_array(target, np.float64),
-        _kernel_array(slots, np.int64),
-        _kernel_array(weights, np.float64),
-        out,
-    )
-    return out
-
-
 def _kernel_array(array: np.ndarray, dtype: type) -> np.ndarray:
     """C-contiguous and writeable, so every call has the same numba signature (one compile)."""
     return np.require(array, dtype=dtype, requirements=["C", "W"])

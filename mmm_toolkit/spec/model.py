@@ -131,6 +131,22 @@ class Normalization(StrEnum):
     PARTICIPANT_MAX = "participant_max"
 
 
+class TeacherForcing(StrictModel):
+    """The value a hidden state takes when the states are reset to a data point's answers.
+
+    Identification resets every measured state to the answers of the previous data point;
+    a hidden state has no answer, so it takes a constant (`value`) or a mapping of one of
+    that point's inputs: `if_true`/`if_false` for a boolean input, `scale * x + offset` else.
+    """
+
+    value: float | None = Field(None, description="A constant value.")
+    input: str | None = Field(None, description="The input id whose value sets the state.")
+    if_true: float | None = Field(None, description="Boolean input: the value when true.")
+    if_false: float | None = Field(None, description="Boolean input: the value when false.")
+    scale: float = Field(1.0, description="Numeric input: the factor of the raw input.")
+    offset: float = Field(0.0, description="Numeric input: added after scaling.")
+
+
 class Variable(StrictModel):
     """One variable of the path diagram. Which fields apply depends on its kind."""
 
@@ -154,6 +170,11 @@ class Variable(StrictModel):
         False, description="Inputs: recorded in the data but not used by this model."
     )
     value: float | None = Field(None, description="Constants: the fixed value.")
+    teacher_forcing: TeacherForcing | None = Field(
+        None,
+        description="Hidden states: the value imposed when the states are reset to a data "
+        "point (default: the initial value).",
+    )
 
 
 # --- perception ----------------------------------------------------------------------------

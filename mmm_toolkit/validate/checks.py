@@ -167,6 +167,64 @@ def check_kind_fields(ctx: Context) -> Iterator[Problem]:
             )
 
 
+def check_teacher_forcing(ctx: Context) -> Iterator[Problem]:
+    """A hidden state's reset rule: a constant or a mapping of a declared input."""
+    for variable_id, variable in ctx.spec.variables.items():
+        rule = variable.teacher_forcing
+        if rule is None:
+            continue
+        path: NodePath = ("variables", variable_id, "teacher_forcing")
+        if kind_of(variable_id) not in STATE_KINDS or variable.measured:
+            yield ctx.problem(
+                "teacher-forcing",
+                path,
+                f"'{variable_id}' is not a hidden state, so nothing resets it from a rule",
+                "remove 'teacher_forcing' (measured states are reset to their answers)",
+            )
+            continue
+        if (rule.value is None) == (rule.input is None):
+            yield ctx.problem(
+                "teacher-forcing",
+                path,
+                f"the reset rule of '{variable_id}' needs exactly one of 'value' and 'input'",
+                "give 'value: <number>' or 'input: input.<name>' with its mapping",
+            )
+            continue
+        if rule.input is not None:
+            yield from _teacher_forcing_input(ctx, path, rule.input, rule.if_true, rule.if_false)
+
+
+def _teacher_forcing_input(
+    ctx: Context, path: NodePath, input_id: str, if_true: float | None, if_false: float | None
+) -> Iterator[Problem]:
+    source = ctx.spec.variables.get(input_id)
+    if source is None or kind_of(input_id) is not Kind.INPUT:
+        if not ctx.declared(input_id) and input_id in ctx.invalid_ids:
+            return
+        yield ctx.problem(
+            "unknown-id",
+            (*path, "input"),
+            f"the reset rule reads '{input_id}', which is not a declared input",
+            f"name an input id{ctx.did_you_mean(input_id)}",
+        )
+        return
+    boolean = source.type is VariableType.BOOLEAN
+    if boolean and (if_true is None or if_false is None):
+        yield ctx.problem(
+            "teacher-forcing",
+            path,
+            f"'{input_id}' is boolean: the reset rule needs 'if_true' and 'if_false'",
+            "add 'if_true: <number>' and 'if_false: <number>'",
+        )
+    if not boolean and (if_true is not None or if_false is not None):
+        yield ctx.problem(
+            "teacher-forcing",
+            path,
+            f"'{input_id}' is not boolean: 'if_true'/'if_false' do not apply",
+            "map a numeric input with 'scale' and 'offset'",
+        )
+
+
 def check_ranges(ctx: Context) -> Iterator[Problem]:
     for variable_id, variable in ctx.spec.variables.items():
         path = ("variables", variable_id)
@@ -637,6 +695,7 @@ CHECKS: tuple[Check, ...] = (
     check_duplicate_keys,
     check_variable_ids,
     check_kind_fields,
+    check_teacher_forcing,
     check_ranges,
     check_access,
     check_reasoning,

@@ -46,6 +46,14 @@ CASES = [
         name="name",
     ),
     case("measured-not-state", PK_X, PK_X + "@    measured: true\n"),
+    case("teacher-forcing", BELIEF_X, BELIEF_X + "@    teacher_forcing: {value: 1}\n"),
+    case(
+        "teacher-forcing",
+        "  constant.c:",
+        "  belief.h:\n    concept: hidden\n@    teacher_forcing: {input: input.flag}\n"
+        "  constant.c:",
+        name="boolean-mapping",
+    ),
     case("question-unmeasured", PK_X, PK_X + "@    question: {text: how much}\n", W),
     case("kind-field", BELIEF_X, BELIEF_X + "@    normalize: participant_max\n", name="input"),
     case("kind-field", GOAL, GOAL + "@    value: 2\n", name="value"),
