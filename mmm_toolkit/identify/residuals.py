@@ -12,7 +12,7 @@ squared errors is the sum of squared residuals.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from itertools import pairwise
 
 import numpy as np
@@ -142,47 +142,70 @@ def build_entries(dataset: Dataset, windows: Windows, cost: CostSpec) -> Entries
     )
 
 
+def _restricted(windows: Windows, entries: Entries) -> tuple[Windows, Entries]:
+    """Only the windows that some entry scores, entries renumbered to them."""
+    used, renumbered = np.unique(entries.window, return_inverse=True)
+    sub = Windows(
+        windows.start_point[used],
+        windows.length[used],
+        windows.perceived[used],
+        windows.reset_values[used],
+        windows.reset_mask[used],
+        windows.initial[used],
+    )
+    return sub, replace(entries, window=renumbered.astype(np.int64))
+
+
 class Residuals:
-    """residuals(theta) -> (B, m) for a Dataset and a cost; parts select entries by point."""
+    """residuals(theta) -> (B, m) for a Dataset and a cost; parts select entries by point.
+
+    Each part (``all`` and the named point masks) runs only the windows it scores.
+    """
 
     def __init__(
         self, dataset: Dataset, cost: CostSpec, parts: Mapping[str, BoolArray] | None = None
     ) -> None:
         self.dataset = dataset
         self.cost = cost
-        self.windows = build_windows(dataset, cost)
-        self.entries = build_entries(dataset, self.windows, cost)
-        self.parts: dict[str, Entries] = {"all": self.entries}
+        windows = build_windows(dataset, cost)
+        entries = build_entries(dataset, windows, cost)
+        selections = {"all": entries}
         for name, point_mask in (parts or {}).items():
-            self.parts[name] = self.entries.select(point_mask[self.entries.point])
+            selections[name] = entries.select(point_mask[entries.point])
+        self.parts = {name: _restricted(windows, e) for name, e in selections.items()}
 
     @property
     def model(self) -> CompiledModel:
         return self.dataset.model
 
-    def size(self, part: str = "all") -> int:
-        return len(self._part(part))
+    def entries(self, part: str = "all") -> Entries:
+        return self._part(part)[1]
 
-    def _part(self, part: str) -> Entries:
+    def size(self, part: str = "all") -> int:
+        return len(self.entries(part))
+
+    def _part(self, part: str) -> tuple[Windows, Entries]:
         try:
             return self.parts[part]
         except KeyError:
             raise DataError(f"no data part '{part}' (have: {', '.join(self.parts)})") from None
 
-    def predictions(self, theta: FloatArray) -> FloatArray:
-        """Every slot after every window step, (B, R, S, n_slots)."""
+    def predictions(self, theta: FloatArray, part: str = "all") -> FloatArray:
+        """Every slot after every step of the part's windows, (B, R, S, n_slots)."""
         batch = np.atleast_2d(np.asarray(theta, dtype=np.float64))
         if batch.shape[-1] != len(self.model.parameters):
             raise ParameterError(
                 f"theta must have {len(self.model.parameters)} entries per set, "
                 f"got shape {np.shape(theta)}"
             )
-        w = self.windows
-        return kernels.run(self.model, batch, w.perceived, w.initial, w.reset_values, w.reset_mask)
+        w = self._part(part)[0]
+        return kernels.run(
+            self.model, batch, w.perceived, w.initial, w.reset_values, w.reset_mask
+        )
 
     def __call__(self, theta: FloatArray, part: str = "all") -> FloatArray:
-        e = self._part(part)
-        values = self.predictions(theta)
+        e = self.entries(part)
+        values = self.predictions(theta, part)
         return gathered_residuals(values, e.window, e.step, e.slot, e.target, e.sqrt_weight)
 
     def sse(self, theta: FloatArray, part: str = "all") -> FloatArray:
@@ -190,8 +213,8 @@ class Residuals:
         return sum_of_squares(self(theta, part))
 
     def per_variable_sse(self, theta: FloatArray, part: str = "all") -> dict[str, float]:
-        """Of one parameter set: the sum of squared residuals and the count per variable."""
-        entries = self._part(part)
+        """Of one parameter set: the sum of squared residuals per measured variable."""
+        entries = self.entries(part)
         residuals = self(np.atleast_2d(theta)[:1], part)[0]
         return {
             self.model.slots[int(slot)]: float(
