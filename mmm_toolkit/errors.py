@@ -100,3 +100,7 @@ class DataError(MMMError):
 
 class ContextError(MMMError):
     """A problem in a context plug-in's input (for example an invalid puzzle file)."""
+
+
+class RobotError(MMMError):
+    """A robot adapter that cannot be made: an unknown name, option or option value."""

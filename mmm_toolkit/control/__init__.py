@@ -1,0 +1,1 @@
+"""Stability, policies, controllers and robot adapters."""
