@@ -36,7 +36,7 @@ class Robot(Protocol):
 
 def log_to_stderr(message: str) -> None:
     """The default log of an adapter: one line on stderr."""
-    print(f"robot: {message}", file=sys.stderr, flush=True)
+    print(f"robot failure: {message}", file=sys.stderr, flush=True)
 
 
 class ConsoleRobot:
@@ -62,17 +62,23 @@ class ConsoleRobot:
         """Nothing to release."""
 
 
-ROBOT_NAMES = ("console",)
+ROBOT_NAMES = ("console", "naoqi")
 
 
 def make_robot(name: str, *, log: Log | None = None, **options: str) -> Robot:
     """The adapter called ``name`` (one of :data:`ROBOT_NAMES`) with its string ``options``.
 
-    ``console`` takes no options.
+    ``console`` takes no options; ``naoqi`` takes those of
+    :func:`mmm_toolkit.control.naoqi_robot.naoqi_settings`.
     """
     if name == "console":
         check_options(name, options, allowed=())
         return ConsoleRobot()
+    if name == "naoqi":
+        # Imported here so that only this adapter needs the optional ``qi`` package.
+        from mmm_toolkit.control.naoqi_robot import make_naoqi_robot
+
+        return make_naoqi_robot(log=log or log_to_stderr, **options)
     raise RobotError(f"unknown robot {name!r} (fix: use one of {', '.join(ROBOT_NAMES)})")
 
 
