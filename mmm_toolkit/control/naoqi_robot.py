@@ -93,7 +93,7 @@ def make_naoqi_robot(*, log: Log, **options: str) -> NaoqiRobot:
 
 
 class _CallFailed(Exception):
-    """A remote call that did not finish with a value in time; its message is logged."""
+    """A remote step that failed, timed out or was cancelled; its message is logged."""
 
 
 class NaoqiRobot:
@@ -166,9 +166,10 @@ class NaoqiRobot:
         session = self._qi.Session()
         try:
             self._await(session.connect(self._settings.url, _async=True))
-        except _CallFailed as error:
+        except Exception as error:
             session.close()
-            raise _CallFailed(f"cannot reach {self._settings.url}: {error}") from error
+            reason = _first_line(error)
+            raise _CallFailed(f"cannot reach {self._settings.url}: {reason}") from error
         self._session = session
         return session
 

@@ -96,14 +96,17 @@ def test_naoqi_robot_without_qi_is_a_robot_error(monkeypatch: pytest.MonkeyPatch
 # --- The NAOqi adapter over the real qi protocol, against local doubles -----------------------
 
 
-class TextToSpeechDouble:
-    """ALTextToSpeech that records what it is asked to say."""
+class RecordingService:
+    """ALTextToSpeech or ALAnimationPlayer that records the text said or the animation run."""
 
     def __init__(self) -> None:
-        self.said: list[str] = []
+        self.calls: list[str] = []
 
     def say(self, text: str) -> None:
-        self.said.append(text)
+        self.calls.append(text)
+
+    def run(self, path: str) -> None:
+        self.calls.append(path)
 
 
 class HangingTextToSpeech:
@@ -114,16 +117,6 @@ class HangingTextToSpeech:
 
     def say(self, text: str) -> None:
         self.release.wait(10)
-
-
-class AnimationPlayerDouble:
-    """ALAnimationPlayer that records the animation paths it runs."""
-
-    def __init__(self) -> None:
-        self.ran: list[str] = []
-
-    def run(self, path: str) -> None:
-        self.ran.append(path)
 
 
 class FailingAnimationPlayer:
@@ -202,27 +195,27 @@ def open_robot(failures: list[str]) -> Iterator[OpenRobot]:
 def test_naoqi_robot_speaks_and_animates_over_qi(
     serve: ServeRobot, open_robot: OpenRobot, failures: list[str]
 ) -> None:
-    speech, animation = TextToSpeechDouble(), AnimationPlayerDouble()
+    speech, animation = RecordingService(), RecordingService()
     server = serve(ALTextToSpeech=speech, ALAnimationPlayer=animation)
     robot = open_robot(url=server.url, gestures="nod=test/nod,cheer=test/cheer", reward="cheer")
     robot.say("Well done!")
     robot.gesture("nod")
     robot.gesture("wave")
     robot.reward()
-    assert speech.said == ["Well done!"]
-    assert animation.ran == ["test/nod", DEFAULT_GESTURES["wave"], "test/cheer"]
+    assert speech.calls == ["Well done!"]
+    assert animation.calls == ["test/nod", DEFAULT_GESTURES["wave"], "test/cheer"]
     assert failures == []
 
 
 def test_naoqi_service_that_raises_is_logged_and_the_session_goes_on(
     serve: ServeRobot, open_robot: OpenRobot, failures: list[str]
 ) -> None:
-    speech = TextToSpeechDouble()
+    speech = RecordingService()
     server = serve(ALTextToSpeech=speech, ALAnimationPlayer=FailingAnimationPlayer())
     robot = open_robot(url=server.url)
     robot.reward()
     robot.say("still here")
-    assert speech.said == ["still here"]
+    assert speech.calls == ["still here"]
     assert len(failures) == 1
     assert failures[0].startswith("naoqi: ALAnimationPlayer.run skipped: ")
     assert f"motors are off, cannot run {DEFAULT_GESTURES['applause']}" in failures[0]
@@ -231,19 +224,19 @@ def test_naoqi_service_that_raises_is_logged_and_the_session_goes_on(
 def test_naoqi_service_that_hangs_times_out_and_the_session_goes_on(
     serve: ServeRobot, open_robot: OpenRobot, failures: list[str]
 ) -> None:
-    animation = AnimationPlayerDouble()
+    animation = RecordingService()
     server = serve(ALTextToSpeech=HangingTextToSpeech(), ALAnimationPlayer=animation)
     robot = open_robot(url=server.url, timeout="0.2")
     robot.say("are you there?")
     robot.gesture("nod")
     assert failures == ["naoqi: ALTextToSpeech.say skipped: timed out after 0.2 s"]
-    assert animation.ran == [DEFAULT_GESTURES["nod"]]
+    assert animation.calls == [DEFAULT_GESTURES["nod"]]
 
 
 def test_naoqi_missing_service_and_unknown_gesture_are_logged(
     serve: ServeRobot, open_robot: OpenRobot, failures: list[str]
 ) -> None:
-    server = serve(ALTextToSpeech=TextToSpeechDouble())
+    server = serve(ALTextToSpeech=RecordingService())
     robot = open_robot(url=server.url)
     robot.gesture("bow")
     robot.gesture("nod")
@@ -256,13 +249,13 @@ def test_naoqi_missing_service_and_unknown_gesture_are_logged(
 def test_naoqi_lost_connection_is_logged_and_the_session_goes_on(
     serve: ServeRobot, open_robot: OpenRobot, failures: list[str]
 ) -> None:
-    speech = TextToSpeechDouble()
+    speech = RecordingService()
     server = serve(ALTextToSpeech=speech)
     robot = open_robot(url=server.url, timeout="0.5")
     robot.say("one")
     server.stop()
     robot.say("two")
-    assert speech.said == ["one"]
+    assert speech.calls == ["one"]
     assert len(failures) == 1
     assert failures[0].startswith("naoqi: ALTextToSpeech.say skipped: ")
 
