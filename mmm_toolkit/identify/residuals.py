@@ -199,9 +199,7 @@ class Residuals:
                 f"got shape {np.shape(theta)}"
             )
         w = self._part(part)[0]
-        return kernels.run(
-            self.model, batch, w.perceived, w.initial, w.reset_values, w.reset_mask
-        )
+        return kernels.run(self.model, batch, w.perceived, w.initial, w.reset_values, w.reset_mask)
 
     def __call__(self, theta: FloatArray, part: str = "all") -> FloatArray:
         e = self.entries(part)
