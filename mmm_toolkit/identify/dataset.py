@@ -81,13 +81,8 @@ class Dataset:
 # --- building ----------------------------------------------------------------------------------
 
 
-def load_dataset(
-    model: CompiledModel,
-    spec: ModelSpec,
-    paths: Sequence[str | Path],
-    normalization: Mapping[str, float] | None = None,
-) -> Dataset:
-    """Read and validate tidy files of one participant (see :func:`build_dataset`)."""
+def read_tidy(paths: Sequence[str | Path]) -> pd.DataFrame:
+    """Tidy files read, validated and stacked, each row knowing its file and line."""
     if not paths:
         raise DataError("no data file given")
     frames = []
@@ -96,7 +91,17 @@ def load_dataset(
         frame["_source"] = str(path)
         frame["_line"] = np.arange(len(frame)) + _FIRST_ROW_LINE
         frames.append(frame)
-    return build_dataset(model, spec, pd.concat(frames, ignore_index=True), normalization)
+    return pd.concat(frames, ignore_index=True)
+
+
+def load_dataset(
+    model: CompiledModel,
+    spec: ModelSpec,
+    paths: Sequence[str | Path],
+    normalization: Mapping[str, float] | None = None,
+) -> Dataset:
+    """Read and validate tidy files of one participant (see :func:`build_dataset`)."""
+    return build_dataset(model, spec, read_tidy(paths), normalization)
 
 
 def build_dataset(

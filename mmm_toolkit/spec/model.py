@@ -388,6 +388,32 @@ class Identification(StrictModel):
     identified_top: int = Field(5, ge=1)
     identified_within: float = Field(0.10, ge=0)
     identified_max_std: float = Field(0.15, gt=0)
+    perception_restarts: int = Field(
+        100, ge=1, description="Starts of the perception-only stage of Approaches A and B."
+    )
+    cost: Literal["teacher_forced", "free_run"] = Field(
+        "teacher_forced",
+        description="teacher_forced: n-step predictions from every data point (horizon); "
+        "free_run: each session simulated from its first data point.",
+    )
+    variable_weights: dict[str, float] = Field(
+        default_factory=dict, description="Weight of each measured variable in the cost (1)."
+    )
+    agreement_tolerance: float = Field(
+        0.01,
+        ge=0,
+        description="Starts within this relative cost of the best must agree (to 2 standard "
+        "errors) for a parameter to count as identified.",
+    )
+    simplify_tolerance: float = Field(
+        0.02,
+        ge=0,
+        description="A simplification step is kept when the validation error (training data "
+        "only) rises by at most this share.",
+    )
+    simplify_starts: int = Field(
+        20, ge=0, description="Random starts beside the warm start in each simplification refit."
+    )
 
 
 # --- variants ------------------------------------------------------------------------------
