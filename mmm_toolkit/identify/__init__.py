@@ -1,0 +1,1 @@
+"""Identification: fitting a model to one person's data."""
