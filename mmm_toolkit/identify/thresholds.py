@@ -158,12 +158,15 @@ def _exact_minimum(
 ) -> float:
     """The representative of the best piece of the step function, nearest to `reference`."""
     seen = ~np.isnan(observed)
-    s, active = folded[seen], observed[seen] == 1
+    s, labels = folded[seen], observed[seen]
     start, end, candidate = _pieces(np.unique(s), lo, hi)
-    wrong = (active[None, :] & (s[None, :] <= candidate[:, None])) | (
-        ~active[None, :] & (s[None, :] > candidate[:, None])
+    shape = (s.size, candidate.size)
+    counts = misclassified(
+        np.broadcast_to(s[:, None], shape),
+        np.broadcast_to(labels[:, None], shape),
+        np.ones(candidate.size),
+        candidate,
     )
-    counts = wrong.sum(axis=1)
     # Distance of the reference to each clipped piece, then to its representative.
     gap = np.maximum.reduce([start - reference, np.zeros_like(start), reference - end])
     best = np.lexsort((np.abs(candidate - reference), gap, counts))[0]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -11,23 +12,31 @@ from hypothesis import strategies as st
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.compile.model import CompiledModel
+from mmm_toolkit.contexts.chess.simulation import ChessEnvironment, default_protocol
 from mmm_toolkit.errors import DataError, ParameterError
 from mmm_toolkit.identify.thresholds import (
     CASE_MIXED,
     CASE_NEVER_ACTIVE,
     CASE_NEVER_INACTIVE,
     ThresholdFit,
+    _exact_minimum,
     fit_decision_thresholds,
     fit_thresholds,
     misclassified,
+)
+from mmm_toolkit.participants import (
+    answer_scales,
+    draw_ground_truth,
+    participant_seed,
+    simulate_participant,
 )
 
 MODEL = Path(__file__).resolve().parents[2] / "models" / "chess_nao.yaml"
 
 
 def _fit(
-    values: list[float],
-    observed: list[float],
+    values: Sequence[float],
+    observed: Sequence[float],
     sign: float = 1.0,
     bounds: tuple[float, float] = (-2.0, 2.0),
 ) -> ThresholdFit:
@@ -65,6 +74,15 @@ def test_one_overlapping_point_costs_exactly_one_error() -> None:
     # inactive 0.3, t in [0.1, 0.3) both; every other piece more.
     assert 0.3 <= fit.threshold[0] < 0.5 or -0.4 <= fit.threshold[0] < 0.1
     assert fit.surrogate_errors[0] >= fit.errors[0]
+
+
+def test_ties_go_to_the_piece_nearest_the_surrogate() -> None:
+    # By hand: t in [0.0, 0.3) misclassifies only the inactive 0.4, t in [0.4, 0.9) only the
+    # active 0.3; the hinge is flat between them, so the reference decides.
+    values, labels = np.array([0.0, 0.3, 0.4, 0.9, 1.0]), np.array([0.0, 1, 0, 1, 1])
+    assert _exact_minimum(values, labels, -2.0, 2.0, reference=0.1) == pytest.approx(0.15)
+    assert _exact_minimum(values, labels, -2.0, 2.0, reference=0.8) == pytest.approx(0.65)
+    assert _exact_minimum(values, labels, -2.0, 2.0, reference=0.36) == pytest.approx(0.65)
 
 
 def test_less_than_comparison_is_active_below_the_threshold() -> None:
@@ -221,7 +239,7 @@ def test_thresholds_by_parameter_id_from_states_and_actions(simplified: Compiled
 def test_an_action_never_observed_where_measured_is_an_error(simplified: CompiledModel) -> None:
     states = _states(simplified, {"goal.quit_game": [0.1, 0.2], "goal.skip_puzzle": [0.1, 0.2]})
     actions = np.array([[0, np.nan], [1, np.nan]])
-    with pytest.raises(DataError, match="action.skip_puzzle"):
+    with pytest.raises(DataError, match=r"action\.skip_puzzle"):
         fit_decision_thresholds(simplified, states, actions)
 
 
@@ -239,3 +257,48 @@ def write_yaml_model(tmp_path: Path, tiny_model_text: str) -> Path:
         tiny_model_text.replace("terms: {goal.g: 1}", "terms: {goal.g: {bounds: [0, 2]}}")
     )
     return path
+
+
+# --- a simulated participant with known truth --------------------------------------------------
+
+
+@pytest.mark.parametrize("number", [2, 3])
+def test_fit_classifies_a_simulated_participant_as_well_as_its_truth(number: int) -> None:
+    loaded = load_model(MODEL, ("simplified", "bias_bored"))
+    model = loaded.compile()
+    protocol, environment = default_protocol(), ChessEnvironment()
+    seed = participant_seed(2024, number)
+    truth, _ = draw_ground_truth(model, protocol, environment, seed)
+    participant = simulate_participant(
+        truth, protocol, environment, answer_scales(loaded.spec, model), participant="p", seed=seed
+    )
+    true_states = participant.true_states
+    action_ids = list(model.decision.action_ids)
+    fit = fit_decision_thresholds(
+        model,
+        true_states[list(model.slots)].to_numpy(float),
+        true_states[action_ids].to_numpy(float),
+    )
+    fitted, true = fit.thresholds(), truth.thresholds()
+    assert set(fitted) == set(true)
+    # The model file: each intention is its goal with weight 1, compared by '>'.
+    for intention_id, action_id in zip(model.decision.intention_ids, action_ids, strict=True):
+        goal = true_states[intention_id.replace("intention.", "goal.")].to_numpy(float)[:, None]
+        acted = true_states[action_id].to_numpy(float)[:, None]
+        parameter = f"{intention_id} : threshold"
+        at = {
+            name: np.array([value[parameter]]) for name, value in (("fit", fitted), ("true", true))
+        }
+        errors = {name: misclassified(goal, acted, np.ones(1), t)[0] for name, t in at.items()}
+        assert errors["fit"] <= errors["true"] == 0
+        info = model.parameters[model.parameter_ids.index(parameter)]
+        assert info.lower <= fitted[parameter] <= info.upper
+        # Both thresholds lie in the gap between the inactive and the active goals.
+        inactive, active = goal[acted == 0], goal[acted == 1]
+        gap_low = inactive.max()
+        gap_high = active.min() if active.size else np.inf
+        assert gap_low <= fitted[parameter] < gap_high
+        assert gap_low <= true[parameter] < gap_high
+        if not active.size:
+            rule = min(max((gap_low + 1) / 2, info.lower), info.upper)
+            assert fitted[parameter] == pytest.approx(rule)
