@@ -300,5 +300,5 @@ def test_fit_classifies_a_simulated_participant_as_well_as_its_truth(number: int
         assert gap_low <= fitted[parameter] < gap_high
         assert gap_low <= true[parameter] < gap_high
         if not active.size:
-            rule = min(max((gap_low + 1) / 2, info.lower), info.upper)
-            assert fitted[parameter] == pytest.approx(rule)
+            assert info.lower <= (gap_low + 1) / 2 <= info.upper
+            assert fitted[parameter] == pytest.approx((gap_low + 1) / 2)
