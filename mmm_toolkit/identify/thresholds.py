@@ -141,6 +141,8 @@ def _hinge_surrogate(
     folded: FloatArray, observed: FloatArray, lo: FloatArray, hi: FloatArray, margin: float
 ) -> FloatArray:
     """One linear program for every intention: the hinge loss's minimizer in the bounds."""
+    if folded.shape[1] == 0:
+        return np.zeros(0)
     rows, cols = np.nonzero(~np.isnan(observed))
     labels = 2.0 * observed[rows, cols] - 1.0
     tau = cp.Variable(folded.shape[1])

@@ -302,3 +302,14 @@ def test_fit_classifies_a_simulated_participant_as_well_as_its_truth(number: int
         if not active.size:
             assert info.lower <= (gap_low + 1) / 2 <= info.upper
             assert fitted[parameter] == pytest.approx((gap_low + 1) / 2)
+
+
+def test_a_model_without_estimated_thresholds_fits_none(
+    tmp_path: Path, tiny_model_text: str
+) -> None:
+    fixed = "threshold: 0.5"
+    path = tmp_path / "fixed.yaml"
+    path.write_text(tiny_model_text.replace("threshold: {bounds: [-2, 2], initial: 0.5}", fixed))
+    model = load_model(path).compile()
+    fit = fit_decision_thresholds(model, np.zeros((2, len(model.slots))), np.array([[0.0], [1.0]]))
+    assert fit.thresholds() == {}
