@@ -134,11 +134,16 @@ variables:
   intention.ask_harder_game: {concept: Intends to ask for a more difficult game}
   intention.ask_for_help: {concept: Intends to ask Nao for help}
   intention.skip_puzzle: {concept: Intends to skip the puzzle}
-  action.quit_game: {concept: Quits the session}
+  action.quit_game: {concept: Quits the session, observed: {record: quit}}
   action.ask_easier_game: {concept: Asks Nao for an easier game}
   action.ask_harder_game: {concept: Asks Nao for a more difficult game}
-  action.ask_for_help: {concept: Asks Nao for help}
-  action.skip_puzzle: {concept: Skips the puzzle}
+  action.ask_for_help:
+    concept: Asks Nao for help
+    observed: {record: help, at: [mid, timer]}
+  action.skip_puzzle:
+    concept: Skips the puzzle
+    # A skip at a mid-puzzle point ends the puzzle: its end point has skipped_puzzle true.
+    observed: {input: input.skipped_puzzle, at: [mid]}
 
 perception:
   # Summed in this order; the authors' exponential form carries a constant +1.

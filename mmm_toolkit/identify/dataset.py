@@ -21,7 +21,7 @@ from mmm_toolkit.compile.model import BoolArray, CompiledModel, FloatArray, IntA
 from mmm_toolkit.data.sessions import DATA_POINT_KINDS, load_sessions
 from mmm_toolkit.errors import DataError
 from mmm_toolkit.simulate import input_ids, input_matrix, participant_maxima, perceive
-from mmm_toolkit.spec.model import ModelSpec, TeacherForcing
+from mmm_toolkit.spec.model import ActionObservation, ModelSpec, TeacherForcing
 
 #: A CSV line number: the header is line 1, the first row line 2.
 _FIRST_ROW_LINE = 2
@@ -134,7 +134,7 @@ def build_dataset(
         perceived=perceive(model, raw, norm),
         measured=measured,
         reset=_resets(model, spec, measured, raw),
-        actions=_actions(model, points),
+        actions=_actions(model, spec, table, points),
         session_start=np.concatenate([[0], boundaries, [len(points)]]).astype(np.int64),
         normalization=norm,
         origin=PointOrigin(
@@ -224,13 +224,52 @@ def _measured(model: CompiledModel, points: pd.DataFrame) -> FloatArray:
     return values
 
 
-def _actions(model: CompiledModel, points: pd.DataFrame) -> FloatArray:
+def _actions(
+    model: CompiledModel, spec: ModelSpec, table: pd.DataFrame, points: pd.DataFrame
+) -> FloatArray:
+    """Observed actions per point: the action's column, else its declared observation rule."""
     ids = model.decision.action_ids
     observed = np.full((len(points), len(ids)), np.nan)
+    ordered = table.sort_values(["session", "index"], kind="stable").reset_index(drop=True)
     for a, action_id in enumerate(ids):
-        if action_id in points.columns:
-            observed[:, a] = pd.to_numeric(points[action_id], errors="coerce").to_numpy(float)
+        column = (
+            pd.to_numeric(points[action_id], errors="coerce").to_numpy(float)
+            if action_id in points.columns
+            else np.full(len(points), np.nan)
+        )
+        rule = spec.variables[action_id].observed
+        if rule is not None and np.isnan(column).all():
+            column = _observed_by_rule(rule, ordered, points)
+        observed[:, a] = column
     return observed
+
+
+def _observed_by_rule(
+    rule: ActionObservation, ordered: pd.DataFrame, points: pd.DataFrame
+) -> FloatArray:
+    """The rule of :class:`ActionObservation` on each data point (NaN where unobservable)."""
+    result = np.full(len(points), np.nan)
+    position = {
+        (int(s), int(i)): n
+        for n, (s, i) in enumerate(zip(points["session"], points["index"], strict=True))
+    }
+    for _, rows in ordered.groupby("session", sort=False):
+        kinds = rows["kind"].tolist()
+        is_point = [kind in DATA_POINT_KINDS for kind in kinds]
+        for k, (session, index, kind) in enumerate(
+            zip(rows["session"], rows["index"], kinds, strict=True)
+        ):
+            if not is_point[k] or kind not in rule.at:
+                continue
+            following = next((j for j in range(k + 1, len(kinds)) if is_point[j]), None)
+            between = kinds[k + 1 : following]
+            n = position[(int(session), int(index))]
+            if rule.record is not None:
+                result[n] = float(rule.record in between)
+            elif following is not None and rule.input is not None:
+                value = rows.iloc[following].get(rule.input, np.nan)
+                result[n] = np.nan if pd.isna(value) else float(value != 0)
+    return result
 
 
 def _resets(

@@ -26,6 +26,7 @@ from mmm_toolkit.identify.optimize import Optimizer, Settings
 from mmm_toolkit.identify.simplify import Simplified, simplify
 from mmm_toolkit.identify.split import Split, SplitMethod, blocked_train_mask, split_dataset
 from mmm_toolkit.identify.strategies import Budget, StageRunner, Strategy, in_process, stage_seed
+from mmm_toolkit.identify.thresholds import fit_decision_thresholds
 from mmm_toolkit.spec.loader import load_document
 from mmm_toolkit.spec.model import ModelSpec
 from mmm_toolkit.validate import validate_document
@@ -110,7 +111,6 @@ def fit_participant(
     *,
     runner: StageRunner | None = None,
     structural: StructuralAnalysis | None = None,
-    thresholds: Callable[[ModelFit, np.ndarray], dict[str, float]] | None = None,
     progress: Callable[[str], None] = lambda _: None,
 ) -> FitOutcome:
     """Fit one participant (see the module docstring)."""
@@ -150,6 +150,10 @@ def fit_participant(
         runner or in_process(budget),
     )
     progress(f"{dataset.n_points} data points, {int(split.train.sum())} for training")
+    # Thresholds read measured states and observed actions only, never the test points:
+    # fitted first, so that data lacking the actions fail before the long fit.
+    not_test = ~split.test
+    decision = fit_decision_thresholds(model, dataset.measured[not_test], dataset.actions[not_test])
     free_ids, redundancies, fixes = structural(spec, model) if structural else (set(), [], [])
     first = fit_spec(context, spec, model, structurally_free=free_ids)
     progress(f"fitted: train MSE {first.mse('train'):.4g}")
@@ -159,8 +163,6 @@ def fit_participant(
         base = merged_base(document, tuple(variants))
         simplified = simplify(context, base, first, fixes, progress)
         final = simplified.fit
-    not_test = ~split.test
-    fitted_thresholds = thresholds(final, not_test) if thresholds else {}
     return FitOutcome(
         model_path=str(model_path),
         variants=tuple(variants),
@@ -171,7 +173,7 @@ def fit_participant(
         first=first,
         final=final,
         input_model=model,
-        thresholds=fitted_thresholds,
+        thresholds=decision.thresholds(),
         redundancies=redundancies,
         simplified=simplified,
         wall_s=time.perf_counter() - started,

@@ -154,8 +154,9 @@ def _damped_steps(
     jac: FloatArray, r: FloatArray, z: FloatArray, free: FreeParameters, damping: FloatArray
 ) -> FloatArray:
     """Solve (J'J + lambda diag(J'J)) d = -J'r for every start, bounds held where pushed."""
-    gradient = np.einsum("nme,nm->ne", jac, r)
-    normal = np.einsum("nme,nmf->nef", jac, jac)
+    transposed = np.swapaxes(jac, 1, 2)
+    gradient = (transposed @ r[:, :, None])[:, :, 0]
+    normal = transposed @ jac
     held = _held(z, gradient, free)
     diagonal = np.maximum(np.einsum("nee->ne", normal), 1e-12)
     system = normal + damping[:, None, None] * diagonal[:, :, None] * np.eye(z.shape[1])

@@ -8,7 +8,7 @@ and intentions with thresholds. Nothing here knows about any particular interact
 from __future__ import annotations
 
 from enum import StrEnum
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
@@ -147,6 +147,30 @@ class TeacherForcing(StrictModel):
     offset: float = Field(0.0, description="Numeric input: added after scaling.")
 
 
+PointKind = Literal["mid", "end", "timer"]
+
+
+class ActionObservation(StrictModel):
+    """How data without an `action.<name>` column still show an action (for the thresholds).
+
+    The action at a data point counts as observed active when the next row of the session is
+    a record of kind `record` (e.g. quit), or when the next data point has the boolean
+    `input` true (e.g. the episode was skipped); inactive otherwise. Only data points of the
+    kinds in `at` observe it.
+    """
+
+    record: Literal["help", "quit"] | None = Field(
+        None, description="A record row of this kind right after the point means active."
+    )
+    input: str | None = Field(
+        None, description="A boolean input that is true at the next data point means active."
+    )
+    at: list[PointKind] = Field(
+        default_factory=lambda: list(get_args(PointKind)),
+        description="The kinds of data points at which the action is observed.",
+    )
+
+
 class Variable(StrictModel):
     """One variable of the path diagram. Which fields apply depends on its kind."""
 
@@ -170,6 +194,9 @@ class Variable(StrictModel):
         False, description="Inputs: recorded in the data but not used by this model."
     )
     value: float | None = Field(None, description="Constants: the fixed value.")
+    observed: ActionObservation | None = Field(
+        None, description="Actions: how the data show the action when it has no column."
+    )
     teacher_forcing: TeacherForcing | None = Field(
         None,
         description="Hidden states: the value imposed when the states are reset to a data "

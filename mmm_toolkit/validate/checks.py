@@ -194,6 +194,38 @@ def check_teacher_forcing(ctx: Context) -> Iterator[Problem]:
             yield from _teacher_forcing_input(ctx, path, rule.input, rule.if_true, rule.if_false)
 
 
+def check_action_observation(ctx: Context) -> Iterator[Problem]:
+    """An action's observation rule: a record kind or a declared boolean input."""
+    for variable_id, variable in ctx.spec.variables.items():
+        rule = variable.observed
+        if rule is None:
+            continue
+        path: NodePath = ("variables", variable_id, "observed")
+        if kind_of(variable_id) is not Kind.ACTION:
+            yield ctx.problem(
+                "action-observation",
+                path,
+                f"'observed' applies to actions only, not to '{variable_id}'",
+                "remove 'observed'",
+            )
+        elif (rule.record is None) == (rule.input is None):
+            yield ctx.problem(
+                "action-observation",
+                path,
+                f"how '{variable_id}' is observed needs exactly one of 'record' and 'input'",
+                "give 'record: quit' (or help), or 'input: input.<a boolean input>'",
+            )
+        elif rule.input is not None:
+            source = ctx.spec.variables.get(rule.input)
+            if source is None or source.type is not VariableType.BOOLEAN:
+                yield ctx.problem(
+                    "action-observation",
+                    (*path, "input"),
+                    f"'{rule.input}' is not a declared boolean input{ctx.did_you_mean(rule.input)}",
+                    "name a boolean input that records the action",
+                )
+
+
 def _teacher_forcing_input(
     ctx: Context, path: NodePath, input_id: str, if_true: float | None, if_false: float | None
 ) -> Iterator[Problem]:
@@ -696,6 +728,7 @@ CHECKS: tuple[Check, ...] = (
     check_variable_ids,
     check_kind_fields,
     check_teacher_forcing,
+    check_action_observation,
     check_ranges,
     check_access,
     check_reasoning,

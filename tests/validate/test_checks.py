@@ -48,6 +48,11 @@ CASES = [
     case("measured-not-state", PK_X, PK_X + "@    measured: true\n"),
     case("teacher-forcing", BELIEF_X, BELIEF_X + "@    teacher_forcing: {value: 1}\n"),
     case(
+        "action-observation",
+        "  action.g:\n    concept: does g\n",
+        "  action.g:\n    concept: does g\n@    observed: {input: input.x}\n",
+    ),
+    case(
         "teacher-forcing",
         "  constant.c:",
         "  belief.h:\n    concept: hidden\n@    teacher_forcing: {input: input.flag}\n"
