@@ -221,7 +221,25 @@ def _measured(model: CompiledModel, points: pd.DataFrame) -> FloatArray:
                 "add the answers or mark the variable hidden (measured: false)"
             )
         values[:, slot] = pd.to_numeric(points[variable_id], errors="coerce").to_numpy(float)
+        _check_informative(values[:, slot], variable_id, points)
     return values
+
+
+def _check_informative(column: FloatArray, variable_id: str, points: pd.DataFrame) -> None:
+    """A measured variable must be answered, and not with one value throughout."""
+    answered = column[np.isfinite(column)]
+    files = ", ".join(sorted(set(points["_source"].astype(str))))
+    if answered.size == 0:
+        raise DataError(
+            f"{files}: column '{variable_id}' has no answer at any data point; fill it in or "
+            "mark the variable hidden (measured: false)"
+        )
+    if np.ptp(answered) == 0.0:
+        raise DataError(
+            f"{files}: column '{variable_id}' has the same answer ({answered[0]:g}) at every "
+            "data point, so it says nothing about the model; check the import, or mark the "
+            "variable hidden (measured: false)"
+        )
 
 
 def _actions(

@@ -61,6 +61,7 @@ class FitOutcome:
     seed: int
     data: list[dict[str, str]]
     split: Split
+    context: FitContext
     first: ModelFit
     final: ModelFit
     input_model: CompiledModel
@@ -170,6 +171,7 @@ def fit_participant(
         seed=seed,
         data=[{"path": str(p), "sha256": file_digest(p)} for p in data_paths],
         split=split,
+        context=context,
         first=first,
         final=final,
         input_model=model,

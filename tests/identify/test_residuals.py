@@ -242,3 +242,14 @@ def test_errors_name_the_row(toy: Any) -> None:
     two.loc[0, "participant"] = "q"
     with pytest.raises(DataError, match="one participant"):
         build_dataset(model, spec, two)
+
+
+def test_a_constant_or_empty_measured_variable_is_an_error(toy: Any) -> None:
+    spec, model = toy
+    table = _toy_table()
+    table["goal.g"] = 0.3
+    with pytest.raises(DataError, match=r"'goal.g' has the same answer \(0.3\)"):
+        build_dataset(model, spec, table)
+    table["goal.g"] = np.nan
+    with pytest.raises(DataError, match="'goal.g' has no answer"):
+        build_dataset(model, spec, table)

@@ -1,0 +1,144 @@
+"""Identification on simulated participants with known truth (run on demand, not in the tests).
+
+    python benchmarks/eval_identification.py [--participants 10] [--seed 1] [--json OUT]
+        [--strategies conventional,A,B] [--workers N]
+
+For each participant of a simulated cohort (models/chess_nao.yaml, variants simplified and
+bias_bored, the shipped training protocol) and each strategy, with and without the automatic
+simplification: the test MSE against the true parameters' test MSE on the same points, the
+share of the input model's parameters reported identified (honest verdict and the authors'
+Algorithm 1), and for the parameters reported identified their sign and absolute error
+against the pseudo-truth: the final model fitted to the noise-free true states (for a
+reparameterized or simplified model the truth's own values are not comparable; the
+pseudo-truth is the final model closest to the truth on the same inputs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from mmm_toolkit.cli.main import main as mmm
+from mmm_toolkit.identify.fit import FitOptions, FitOutcome, fit_participant
+from mmm_toolkit.identify.fitting import fit_spec
+
+MODEL = Path(__file__).resolve().parents[1] / "models" / "chess_nao.yaml"
+VARIANTS = ("simplified", "bias_bored")
+
+
+def _truth_theta(outcome: FitOutcome, truth: dict[str, Any]) -> np.ndarray:
+    values = {**truth["parameters"], **truth.get("thresholds", {})}
+    return outcome.input_model.parameter_vector(values)
+
+
+def _pseudo_truth(outcome: FitOutcome, true_states: pd.DataFrame) -> dict[str, float]:
+    """The final model fitted to the true states at every target point."""
+    context = outcome.context
+    table = context.table.copy()
+    key = ["session", "index"]
+    merged = table[key].merge(true_states, on=key, how="left")
+    for variable_id in outcome.final.model.measured_ids:
+        known = merged[variable_id].notna().to_numpy()
+        table.loc[known, variable_id] = merged.loc[known, variable_id].to_numpy()
+    targets = outcome.split.train | outcome.split.test
+    parts = {**context.parts, "train": targets, "test": targets}
+    pseudo_context = replace(context, table=table, parts=parts)
+    final = outcome.final
+    fit = fit_spec(pseudo_context, final.spec, final.model, warm=final.theta(), random_starts=4)
+    return dict(zip(fit.uncertainty.ids, fit.uncertainty.value.tolist(), strict=True))
+
+
+def evaluate(outcome: FitOutcome, folder: Path) -> dict[str, Any]:
+    truth = yaml.safe_load((folder / "truth.yaml").read_text())
+    true_states = pd.read_csv(folder / "true_states.csv")
+    first, final = outcome.first, outcome.final
+    truth_test = float(first.residuals.sse(_truth_theta(outcome, truth), "test")[0])
+    truth_test_mse = truth_test / first.residuals.size("test")
+    pseudo = _pseudo_truth(outcome, true_states)
+    u = final.uncertainty
+    identified = [pid for pid, ok in zip(u.ids, u.identified, strict=True) if ok]
+    values = dict(zip(u.ids, u.value.tolist(), strict=True))
+    signs = [np.sign(values[p]) == np.sign(pseudo[p]) for p in identified]
+    errors = [abs(values[p] - pseudo[p]) for p in identified]
+    n_input = len([p for p in first.uncertainty.ids])
+    return {
+        "participant": final.dataset.participant,
+        "points": final.dataset.n_points,
+        "train_mse": final.mse("train"),
+        "test_mse": final.mse("test"),
+        "truth_test_mse": truth_test_mse,
+        "test_ratio": final.mse("test") / truth_test_mse,
+        "n_input_parameters": n_input,
+        "n_final_parameters": len(u.ids),
+        "n_identified": len(identified),
+        "share_identified": len(identified) / n_input,
+        "share_algorithm1_unsimplified": float(first.uncertainty.algorithm1.mean()),
+        "sign_right": int(sum(signs)),
+        "abs_errors": errors,
+        "wall_s": outcome.wall_s,
+    }
+
+
+def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    ratios = np.array([r["test_ratio"] for r in rows])
+    identified = sum(r["n_identified"] for r in rows)
+    errors = [e for r in rows for e in r["abs_errors"]]
+    return {
+        "participants": len(rows),
+        "test_ratio_median": float(np.median(ratios)),
+        "test_ratio_max": float(ratios.max()),
+        "share_identified_mean": float(np.mean([r["share_identified"] for r in rows])),
+        "algorithm1_share_mean": float(np.mean([r["share_algorithm1_unsimplified"] for r in rows])),
+        "sign_right_share": (sum(r["sign_right"] for r in rows) / identified)
+        if identified
+        else None,
+        "median_abs_error": float(np.median(errors)) if errors else None,
+        "train_mse_mean": float(np.mean([r["train_mse"] for r in rows])),
+        "test_mse_mean": float(np.mean([r["test_mse"] for r in rows])),
+        "wall_s_mean": float(np.mean([r["wall_s"] for r in rows])),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--participants", type=int, default=10)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--strategies", default="conventional,A,B")
+    parser.add_argument("--json", type=Path)
+    args = parser.parse_args()
+    results: dict[str, Any] = {"seed": args.seed, "variants": list(VARIANTS), "configs": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        cohort = Path(tmp) / "cohort"
+        variant_args = [a for v in VARIANTS for a in ("--variant", v)]
+        mmm(["simulate-cohort", str(MODEL), *variant_args,
+             "--participants", str(args.participants), "--seed", str(args.seed),
+             "-o", str(cohort)])  # fmt: skip
+        folders = sorted(p for p in cohort.iterdir() if p.is_dir())
+        for strategy in args.strategies.split(","):
+            for simplify in (False, True):
+                name = f"{strategy}{'+simplify' if simplify else ''}"
+                started = time.perf_counter()
+                rows = []
+                for folder in folders:
+                    options = FitOptions(strategy=strategy, simplify=simplify)
+                    outcome = fit_participant(MODEL, [folder / "sessions.csv"], VARIANTS, options)
+                    rows.append(evaluate(outcome, folder))
+                summary = summarize(rows)
+                summary["wall_s_total"] = time.perf_counter() - started
+                results["configs"][name] = {"summary": summary, "participants": rows}
+                print(name, json.dumps(summary), flush=True)
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
