@@ -251,5 +251,5 @@ def test_a_constant_or_empty_measured_variable_is_an_error(toy: Any) -> None:
     with pytest.raises(DataError, match=r"'goal.g' has the same answer \(0.3\)"):
         build_dataset(model, spec, table)
     table["goal.g"] = np.nan
-    with pytest.raises(DataError, match="'goal.g' has no answer"):
+    with pytest.raises(DataError, match=r"'goal.g' has no answer"):
         build_dataset(model, spec, table)
