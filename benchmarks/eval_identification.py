@@ -57,11 +57,36 @@ def _pseudo_truth(outcome: FitOutcome, true_states: pd.DataFrame) -> dict[str, f
     return dict(zip(fit.uncertainty.ids, fit.uncertainty.value.tolist(), strict=True))
 
 
+def _unclipped_ratio(
+    outcome: FitOutcome, truth_theta: np.ndarray, true_states: pd.DataFrame
+) -> float:
+    """Test MSE ratio over the answers whose true value lies inside the answer scale.
+
+    Answers are clipped to their scale while true states are not, so the truth's own error
+    includes the clipping; on these entries it does not.
+    """
+    first, final = outcome.first, outcome.final
+    entries = first.residuals.entries("test")
+    origin = first.dataset.origin
+    keys = pd.DataFrame({"session": origin.session[entries.point],
+                         "index": origin.index[entries.point]})  # fmt: skip
+    merged = keys.merge(true_states, on=["session", "index"], how="left")
+    names = [first.model.slots[int(s)] for s in entries.measured_slot]
+    true = np.array([merged.at[i, name] for i, name in enumerate(names)], dtype=float)
+    inside = np.abs(true) <= 1.0
+    truth = first.residuals(truth_theta[None, :], "test")[0]
+    fitted_entries = final.residuals.entries("test")
+    assert len(fitted_entries) == len(entries)
+    fitted = final.residuals(final.theta()[None, :], "test")[0]
+    return float(np.mean(fitted[inside] ** 2) / np.mean(truth[inside] ** 2))
+
+
 def evaluate(outcome: FitOutcome, folder: Path) -> dict[str, Any]:
     truth = yaml.safe_load((folder / "truth.yaml").read_text())
     true_states = pd.read_csv(folder / "true_states.csv")
     first, final = outcome.first, outcome.final
-    truth_test = float(first.residuals.sse(_truth_theta(outcome, truth), "test")[0])
+    truth_theta = _truth_theta(outcome, truth)
+    truth_test = float(first.residuals.sse(truth_theta, "test")[0])
     truth_test_mse = truth_test / first.residuals.size("test")
     pseudo = _pseudo_truth(outcome, true_states)
     u = final.uncertainty
@@ -77,6 +102,7 @@ def evaluate(outcome: FitOutcome, folder: Path) -> dict[str, Any]:
         "test_mse": final.mse("test"),
         "truth_test_mse": truth_test_mse,
         "test_ratio": final.mse("test") / truth_test_mse,
+        "test_ratio_unclipped": _unclipped_ratio(outcome, truth_theta, true_states),
         "n_input_parameters": n_input,
         "n_final_parameters": len(u.ids),
         "n_identified": len(identified),
@@ -96,6 +122,8 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "participants": len(rows),
         "test_ratio_median": float(np.median(ratios)),
         "test_ratio_max": float(ratios.max()),
+        "test_ratio_unclipped_median": float(np.median([r["test_ratio_unclipped"] for r in rows])),
+        "test_ratio_unclipped_max": float(max(r["test_ratio_unclipped"] for r in rows)),
         "share_identified_mean": float(np.mean([r["share_identified"] for r in rows])),
         "algorithm1_share_mean": float(np.mean([r["share_algorithm1_unsimplified"] for r in rows])),
         "sign_right_share": (sum(r["sign_right"] for r in rows) / identified)
