@@ -93,7 +93,18 @@ def evaluate(outcome: FitOutcome, folder: Path) -> dict[str, Any]:
     identified = [pid for pid, ok in zip(u.ids, u.identified, strict=True) if ok]
     values = dict(zip(u.ids, u.value.tolist(), strict=True))
     signs = [np.sign(values[p]) == np.sign(pseudo[p]) for p in identified]
-    errors = [abs(values[p] - pseudo[p]) for p in identified]
+    # Errors on each parameter's search scale (log10 for the decays), weights apart.
+    free = final.final.free
+    search = dict(
+        zip(free.ids, free.search(np.array([values[p] for p in free.ids])).tolist(), strict=True)
+    )
+    pseudo_search = dict(
+        zip(free.ids, free.search(np.array([pseudo[p] for p in free.ids])).tolist(), strict=True)
+    )
+    groups = {p.id: p.group.value for p in final.model.parameters}
+    errors = [abs(search[p] - pseudo_search[p]) for p in identified]
+    weight_errors = [abs(search[p] - pseudo_search[p]) for p in identified
+                     if groups[p] == "cognition"]  # fmt: skip
     n_input = len([p for p in first.uncertainty.ids])
     return {
         "participant": final.dataset.participant,
@@ -110,6 +121,7 @@ def evaluate(outcome: FitOutcome, folder: Path) -> dict[str, Any]:
         "share_algorithm1_unsimplified": float(first.uncertainty.algorithm1.mean()),
         "sign_right": int(sum(signs)),
         "abs_errors": errors,
+        "weight_abs_errors": weight_errors,
         "wall_s": outcome.wall_s,
     }
 
@@ -118,6 +130,7 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
     ratios = np.array([r["test_ratio"] for r in rows])
     identified = sum(r["n_identified"] for r in rows)
     errors = [e for r in rows for e in r["abs_errors"]]
+    weights = [e for r in rows for e in r["weight_abs_errors"]]
     return {
         "participants": len(rows),
         "test_ratio_median": float(np.median(ratios)),
@@ -130,6 +143,7 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
         if identified
         else None,
         "median_abs_error": float(np.median(errors)) if errors else None,
+        "median_weight_abs_error": float(np.median(weights)) if weights else None,
         "train_mse_mean": float(np.mean([r["train_mse"] for r in rows])),
         "test_mse_mean": float(np.mean([r["test_mse"] for r in rows])),
         "wall_s_mean": float(np.mean([r["wall_s"] for r in rows])),
