@@ -7,6 +7,7 @@ import json
 import sys
 from typing import TYPE_CHECKING, Any
 
+from mmm_toolkit.cli.model_commands import _add_format_option, _add_variant_option
 from mmm_toolkit.errors import MMMError
 
 if TYPE_CHECKING:
@@ -31,13 +32,8 @@ def register(subparsers: Subparsers) -> None:
         ),
     )
     parser.add_argument("file", metavar="FILE", help="model YAML file")
-    parser.add_argument(
-        "--variant", action="append", default=[], metavar="V",
-        help="apply the named variant; repeat to compose, applied in order",
-    )  # fmt: skip
-    parser.add_argument(
-        "--format", choices=("text", "json"), default="text", help="output format (default text)"
-    )
+    _add_variant_option(parser)
+    _add_format_option(parser)
     parser.add_argument(
         "--seed", type=int, help="seed of the synthetic data and draws (default: the model's)"
     )
@@ -46,18 +42,12 @@ def register(subparsers: Subparsers) -> None:
 
 def run_check(args: argparse.Namespace) -> int:
     from mmm_toolkit.api import load_model
-    from mmm_toolkit.identify.identifiability import (
-        analyse,
-        make_probe,
-        resolve_redundancies,
-    )
+    from mmm_toolkit.identify.identifiability import check_identifiability
 
     try:
         loaded = load_model(args.file, args.variant)
         seed = loaded.spec.identification.seed if args.seed is None else args.seed
-        probe = make_probe(loaded, seed)
-        result = analyse(probe, loaded.spec, seed)
-        fixes = resolve_redundancies(probe, result, loaded.spec)
+        result, fixes = check_identifiability(loaded, seed)
     except MMMError as error:
         # Exit 1 means "redundant" here, so every input problem is exit 2.
         print(f"mmm check-identifiability: {error}", file=sys.stderr)

@@ -289,9 +289,12 @@ def check_identifiability(
     seed: int = 0,
     draws: int = DEFAULT_DRAWS,
     tolerance: float = DEFAULT_TOLERANCE,
-) -> Identifiability:
-    """Structural identifiability of a loaded model (its variants applied)."""
-    return analyse(make_probe(loaded, seed, draws, tolerance), loaded.spec, seed)
+) -> tuple[Identifiability, list[Fix]]:
+    """Structural identifiability of a loaded model (its variants applied), and the fixes
+    that resolve its redundancies (:func:`resolve_redundancies`)."""
+    probe = make_probe(loaded, seed, draws, tolerance)
+    result = analyse(probe, loaded.spec, seed)
+    return result, resolve_redundancies(probe, result, loaded.spec)
 
 
 # --- resolution ----------------------------------------------------------------------------

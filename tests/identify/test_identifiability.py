@@ -67,10 +67,10 @@ SLOPE = "rpk.u <- input.u : slope"
 PK = "pk.u <- rpk.u"
 
 
-def _toy(tmp_path: Path, *linkages: str, pk: str = PK_FIXED) -> Path:
+def _toy(tmp_path: Path, *linkages: str, pk: str = PK_FIXED, tail: str = "") -> Path:
     path = tmp_path / "toy.yaml"
     extra = "".join(f"    {key}: {{bounds: [-1, 1]}}\n" for key in linkages)
-    path.write_text(HEADER + pk + extra)
+    path.write_text(HEADER + pk + extra + tail)
     return path
 
 
@@ -127,9 +127,16 @@ def test_a_model_without_redundancy_has_full_rank(tmp_path: Path) -> None:
     assert resolve_redundancies(probe, result, _spec(tmp_path)) == []
 
 
-def test_two_constants_feeding_one_goal_determine_their_weighted_sum(tmp_path: Path) -> None:
-    # goal gets a * 1 + b * 2: only a + 2 b is determined (constant.b's value is 2).
-    probe, result = _check(_toy(tmp_path, A, B))
+@pytest.mark.parametrize(
+    "cost", ["", "identification: {horizon: 3, horizon_weights: [1, 0.5, 0.25]}\n"]
+)
+def test_two_constants_feeding_one_goal_determine_their_weighted_sum(
+    tmp_path: Path, cost: str
+) -> None:
+    # goal gets a * 1 + b * 2: only a + 2 b is determined (constant.b's value is 2), for the
+    # one-step cost and for a declared n-step cost alike.
+    probe, result = _check(_toy(tmp_path, A, B, tail=cost))
+    assert probe.residuals.cost.horizon == (3 if cost else 1)
     assert (result.n_parameters, result.rank) == (5, 4)
     (group,) = result.redundancies
     assert group.parameters == (A, B)
