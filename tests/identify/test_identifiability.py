@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 from mmm_toolkit.api import LoadedModel, load_model
 from mmm_toolkit.cli.main import main
+from mmm_toolkit.compile.model import FloatArray
 from mmm_toolkit.identify.identifiability import (
     Identifiability,
     RankProbe,
@@ -18,7 +20,7 @@ from mmm_toolkit.identify.identifiability import (
     make_probe,
     resolve_redundancies,
 )
-from mmm_toolkit.identify.symmetry import Symmetry
+from mmm_toolkit.identify.symmetry import GroupNull, Symmetry, describe
 from mmm_toolkit.identify.synthetic import OPEN_RANGE_WIDTH, synthetic_dataset, synthetic_table
 from mmm_toolkit.spec.model import ModelSpec
 
@@ -318,3 +320,32 @@ def test_cli_unreadable_or_invalid_exits_2(
     assert code == 2 and err.count("\n") == 1
     code, _, err = _run(capsys, str(MODEL), "--variant", "no_such_variant")
     assert code == 2 and "no_such_variant" in err
+
+
+# --- symmetry matching on given null fields ----------------------------------------------------
+
+
+def _group(field: Any) -> GroupNull:
+    """A two-parameter group whose only null direction at theta is field(theta)."""
+    theta = np.random.default_rng(0).uniform(0.2, 1.5, (5, 2))
+
+    def residual(draw: int, directions: FloatArray) -> float:
+        null = field(theta[draw]) / np.linalg.norm(field(theta[draw]))
+        unit = directions / np.linalg.norm(directions, axis=0)
+        return float(np.linalg.norm(unit - null[:, None] * (null @ unit), axis=0).max())
+
+    search = [field(t)[:, None] for t in theta]
+    return GroupNull(["a", "b"], search, theta, np.zeros(2, bool), residual, 1e-6)
+
+
+def test_a_scaling_with_other_powers_determines_a_power_product() -> None:
+    # a -> a * s, b -> b * s^-2 leaves a * b^(1/2) unchanged.
+    symmetry, texts = describe(_group(lambda t: np.array([t[0], -2 * t[1]])))
+    assert symmetry is Symmetry.SCALING and texts == ["a * b^0.5"]
+
+
+def test_a_symmetry_of_no_known_kind_is_described_locally() -> None:
+    # a -> a + s, b -> b * e^s: b * e^-a is determined, neither linear nor a scaling.
+    symmetry, texts = describe(_group(lambda t: np.array([1.0, t[1]])))
+    assert symmetry is Symmetry.LOCAL
+    assert len(texts) == 1 and texts[0].startswith("locally: ")
