@@ -94,7 +94,7 @@ def spectrum(jac: FloatArray, tolerance: float) -> Spectrum:
     # Zero rows up to square keep every right singular vector in the thin SVD (m < E).
     padding = np.zeros((max(0, jac.shape[1] - jac.shape[0]), jac.shape[1]))
     _, singular, vt = np.linalg.svd(np.vstack([scaled, padding]), full_matrices=False)
-    largest = float(singular[0]) if singular[0] > 0 else 1.0
+    largest = float(singular[0]) if singular.size and singular[0] > 0 else 1.0
     relative = singular / largest
     rank = int(np.sum(relative > tolerance))
     return Spectrum(rank, relative, vt[rank:].T.copy(), norm, scaled, largest)
