@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "mmm_toolkit.cli.data_commands",
     "mmm_toolkit.cli.cohort_commands",
     "mmm_toolkit.cli.fit_commands",
+    "mmm_toolkit.cli.identifiability_commands",
 )
 
 Handler = Callable[[argparse.Namespace], int]
