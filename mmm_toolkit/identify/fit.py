@@ -16,25 +16,21 @@ from pathlib import Path
 import numpy as np
 
 from mmm_toolkit import __version__
+from mmm_toolkit.api import LoadedModel
 from mmm_toolkit.compile import CompiledModel, compile_model
 from mmm_toolkit.compile.model import FloatArray
 from mmm_toolkit.errors import SpecError
 from mmm_toolkit.identify.dataset import build_dataset, read_tidy
 from mmm_toolkit.identify.edits import Change, merged_base
 from mmm_toolkit.identify.fitting import FitContext, ModelFit, fit_spec
+from mmm_toolkit.identify.identifiability import check_identifiability
 from mmm_toolkit.identify.optimize import Optimizer, Settings
 from mmm_toolkit.identify.simplify import Simplified, simplify
 from mmm_toolkit.identify.split import Split, SplitMethod, blocked_train_mask, split_dataset
 from mmm_toolkit.identify.strategies import Budget, StageRunner, Strategy, in_process, stage_seed
 from mmm_toolkit.identify.thresholds import fit_decision_thresholds
 from mmm_toolkit.spec.loader import load_document
-from mmm_toolkit.spec.model import ModelSpec
 from mmm_toolkit.validate import validate_document
-
-#: Before any data: (spec, model) -> (structurally free ids, redundancies, resolving fixes).
-StructuralAnalysis = Callable[
-    [ModelSpec, CompiledModel], tuple[set[str], list[dict[str, object]], list[Change]]
-]
 
 
 @dataclass(frozen=True)
@@ -111,7 +107,6 @@ def fit_participant(
     options: FitOptions | None = None,
     *,
     runner: StageRunner | None = None,
-    structural: StructuralAnalysis | None = None,
     progress: Callable[[str], None] = lambda _: None,
 ) -> FitOutcome:
     """Fit one participant (see the module docstring)."""
@@ -155,14 +150,19 @@ def fit_participant(
     # fitted first, so that data lacking the actions fail before the long fit.
     not_test = ~split.test
     decision = fit_decision_thresholds(model, dataset.measured[not_test], dataset.actions[not_test])
-    free_ids, redundancies, fixes = structural(spec, model) if structural else (set(), [], [])
+    structure, fixes = check_identifiability(
+        LoadedModel(spec, str(model_path), tuple(variants), report), seed
+    )
+    free_ids = {pid for group in structure.redundancies for pid in group.parameters}
+    progress(f"structural rank {structure.rank} of {structure.n_parameters}")
     first = fit_spec(context, spec, model, structurally_free=free_ids)
     progress(f"fitted: train MSE {first.mse('train'):.4g}")
     simplified = None
     final = first
     if options.simplify:
         base = merged_base(document, tuple(variants))
-        simplified = simplify(context, base, first, fixes, progress)
+        structural = [Change("fix", f.parameter, f.reason, f.value) for f in fixes]
+        simplified = simplify(context, base, first, structural, progress)
         final = simplified.fit
     return FitOutcome(
         model_path=str(model_path),
@@ -176,7 +176,7 @@ def fit_participant(
         final=final,
         input_model=model,
         thresholds=decision.thresholds(),
-        redundancies=redundancies,
+        redundancies=[group.as_dict() for group in structure.redundancies],
         simplified=simplified,
         wall_s=time.perf_counter() - started,
     )
