@@ -1,0 +1,124 @@
+"""The fit report: every figure written as a PNG, report.md naming what a researcher needs."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from mmm_toolkit.identify.fit import FitOptions, FitOutcome, fit_participant
+from mmm_toolkit.identify.report import FIGURES, reached_best, write_report
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+#: goal.g follows belief.u only; its linkage from the hidden belief.h is not in the data.
+TOY = """\
+mmm: 1
+model: {name: toy}
+variables:
+  input.u: {concept: u, normalize: participant_max}
+  input.flag: {concept: flag, type: boolean}
+  rpk.u: {concept: reasoned u}
+  pk.u: {concept: perceived u}
+  belief.u: {concept: believed u, measured: true, question: {text: "u?"}}
+  belief.h: {concept: hidden, teacher_forcing: {input: input.flag, if_true: 1, if_false: -1}}
+  goal.g: {concept: a goal, measured: true, question: {text: "g?"}}
+  intention.g: {concept: intends g}
+  action.g: {concept: does g}
+perception:
+  reasoning:
+    rpk.u <- input.u: {family: affine, slope: {bounds: [0, 2]}}
+cognition:
+  iterations_per_step: 1
+  self_weights: {goal: 0.5}
+  linkages:
+    pk.u <- rpk.u: 1
+    belief.u <- pk.u: 1
+    goal.g <- belief.u: {bounds: [-1, 1]}
+    goal.g <- belief.h: {bounds: [-1, 1]}
+    belief.h <- pk.u: 0
+decision:
+  intentions:
+    intention.g: {terms: {goal.g: 1}, threshold: {bounds: [-2, 2], initial: 0.5}}
+  actions: {action.g: intention.g}
+"""
+
+
+def _tidy(path: Path) -> Path:
+    """Two sessions of 18 answers: belief.u = 0.8 u / max u, goal.g = 0.5 g + 0.6 belief.u."""
+    rng = np.random.default_rng(3)
+    rows = []
+    for session in (1, 2):
+        goal = 0.0
+        for index in range(18):
+            u = float(rng.uniform(0.0, 5.0))
+            belief = 0.8 * u / 5.0 + float(rng.normal(0.0, 0.03))
+            goal = float(np.clip(0.5 * goal + 0.6 * belief + rng.normal(0.0, 0.03), -1, 1))
+            rows.append({
+                "participant": "p1", "session": session, "index": index, "puzzle": index,
+                "kind": "end", "time": 10.0 * index, "input.u": u,
+                "input.flag": int(rng.integers(0, 2)), "belief.u": round(belief, 4),
+                "goal.g": round(goal, 4),
+            })  # fmt: skip
+    pd.DataFrame(rows).to_csv(path, index=False)
+    return path
+
+
+@pytest.fixture(scope="module")
+def outcome(tmp_path_factory: pytest.TempPathFactory) -> FitOutcome:
+    folder = tmp_path_factory.mktemp("toy")
+    model = folder / "toy.yaml"
+    model.write_text(TOY)
+    data = _tidy(folder / "p1.csv")
+    fitted = fit_participant(model, [data], (), FitOptions(starts=8, perception_starts=4, seed=5))
+    redundancy: dict[str, object] = {"parameters": ["a", "b"], "combinations": ["a + b"]}
+    return replace(fitted, redundancies=[redundancy])
+
+
+@pytest.fixture(scope="module")
+def report(outcome: FitOutcome, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return write_report(outcome, tmp_path_factory.mktemp("report") / "out")
+
+
+def test_every_figure_is_a_png_of_some_content(report: Path) -> None:
+    for name in FIGURES.values():
+        data = (report.parent / name).read_bytes()
+        assert data.startswith(PNG_SIGNATURE), name
+        assert len(data) > 10_000, name
+
+
+def test_report_links_every_figure(report: Path) -> None:
+    text = report.read_text()
+    linked = set(re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text))
+    assert linked == set(FIGURES.values())
+
+
+def test_report_names_every_parameter_and_step(outcome: FitOutcome, report: Path) -> None:
+    text = report.read_text()
+    assert outcome.simplified is not None and outcome.simplified.steps
+    for pid in outcome.final.uncertainty.ids:
+        assert f"`{pid}`" in text
+    for step in outcome.simplified.steps:
+        assert f"`{step.change.target}`" in text
+        assert step.change.reason in text
+    # The linkage the data do not support is the one simplification removes.
+    removed = [s.change.target for s in outcome.simplified.steps if s.accepted]
+    assert "goal.g <- belief.h" in removed
+
+
+def test_report_header_and_tables(outcome: FitOutcome, report: Path) -> None:
+    text = report.read_text()
+    for fact in (outcome.data[0]["sha256"], f"seed: {outcome.seed}", outcome.version, "toy"):
+        assert fact in text
+    assert "`a`, `b`" in text and "`a + b`" in text
+    for variable in ("belief.u", "goal.g"):
+        assert f"| `{variable}` |" in text
+
+
+def test_reached_best_counts_starts_within_one_percent() -> None:
+    # Best 2.0: 2.0, 2.015 and 2.02 are within 1%, 2.03 is not.
+    assert reached_best(np.array([2.03, 2.0, 2.015, 5.0, 2.02])) == 3
