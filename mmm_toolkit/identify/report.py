@@ -299,8 +299,9 @@ def _simplification(outcome: FitOutcome) -> list[str]:
     if not steps:
         return [*lines, "No step was needed: every parameter of the input model is identified."]
     kept = sum(s.accepted for s in steps)
+    tried = f"{len(steps)} step{'s' if len(steps) != 1 else ''} tried"
     lines += [
-        f"{len(steps)} steps tried, {kept} kept. {_remaining(outcome.final)} A step is kept "
+        f"{tried}, {kept} kept. {_remaining(outcome.final)} A step is kept "
         "when the validation MSE (training-side points held out of the refit) does not rise "
         "beyond the declared tolerance "
         f"({outcome.first.spec.identification.simplify_tolerance:.0%}); "

@@ -10,8 +10,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from mmm_toolkit.identify import figures
 from mmm_toolkit.identify.fit import FitOptions, FitOutcome, fit_participant
-from mmm_toolkit.identify.report import FIGURES, reached_best, write_report
+from mmm_toolkit.identify.report import FIGURES, estimates, reached_best, write_report
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -122,3 +123,28 @@ def test_report_header_and_tables(outcome: FitOutcome, report: Path) -> None:
 def test_reached_best_counts_starts_within_one_percent() -> None:
     # Best 2.0: 2.0, 2.015 and 2.02 are within 1%, 2.03 is not.
     assert reached_best(np.array([2.03, 2.0, 2.015, 5.0, 2.02])) == 3
+
+
+def test_estimates_sit_within_their_bounds_with_two_se_bars(outcome: FitOutcome) -> None:
+    # rpk.u <- input.u : slope is declared in [0, 2], on the linear scale.
+    u = outcome.final.uncertainty
+    i = u.ids.index("rpk.u <- input.u : slope")
+    se = u.se.copy()
+    se[1 - i] = np.inf
+    fit = replace(outcome.final, uncertainty=replace(u, se=se))
+    drawn = estimates(fit)
+    value = u.value[i]
+    assert drawn.position[i] == pytest.approx(value / 2.0)
+    assert drawn.low[i] == pytest.approx((value - 2.0 * u.se[i]) / 2.0)
+    assert drawn.high[i] == pytest.approx((value + 2.0 * u.se[i]) / 2.0)
+    assert np.isnan(drawn.low[1 - i]) and np.isnan(drawn.high[1 - i])  # no bar for SE inf
+
+
+def test_simplification_figure_takes_structural_fixes_and_no_steps(tmp_path: Path) -> None:
+    steps = [
+        figures.StepPoint("fix a", True, np.nan, np.nan),
+        figures.StepPoint("remove b <- c", False, 0.1, 0.2),
+    ]
+    for name, drawn in (("some.png", steps), ("none.png", [])):
+        data = figures.simplification(drawn, tmp_path / name).read_bytes()
+        assert data.startswith(PNG_SIGNATURE) and len(data) > 2_000
