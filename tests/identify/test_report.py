@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import TINY_MODEL
 
 from mmm_toolkit.identify import figures
 from mmm_toolkit.identify.fit import FitOptions, FitOutcome, fit_participant
@@ -16,54 +17,23 @@ from mmm_toolkit.identify.report import FIGURES, estimates, reached_best, write_
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
-#: goal.g follows belief.u only; its linkage from the hidden belief.h is not in the data.
-TOY = """\
-mmm: 1
-model: {name: toy}
-variables:
-  input.u: {concept: u, normalize: participant_max}
-  input.flag: {concept: flag, type: boolean}
-  rpk.u: {concept: reasoned u}
-  pk.u: {concept: perceived u}
-  belief.u: {concept: believed u, measured: true, question: {text: "u?"}}
-  belief.h: {concept: hidden, teacher_forcing: {input: input.flag, if_true: 1, if_false: -1}}
-  goal.g: {concept: a goal, measured: true, question: {text: "g?"}}
-  intention.g: {concept: intends g}
-  action.g: {concept: does g}
-perception:
-  reasoning:
-    rpk.u <- input.u: {family: affine, slope: {bounds: [0, 2]}}
-cognition:
-  iterations_per_step: 1
-  self_weights: {goal: 0.5}
-  linkages:
-    pk.u <- rpk.u: 1
-    belief.u <- pk.u: 1
-    goal.g <- belief.u: {bounds: [-1, 1]}
-    goal.g <- belief.h: {bounds: [-1, 1]}
-    belief.h <- pk.u: 0
-decision:
-  intentions:
-    intention.g: {terms: {goal.g: 1}, threshold: {bounds: [-2, 2], initial: 0.5}}
-  actions: {action.g: intention.g}
-"""
-
 
 def _tidy(path: Path) -> Path:
-    """Two sessions of 18 answers: belief.u = 0.8 u / max u, goal.g = 0.5 g + 0.6 belief.u."""
+    """TINY_MODEL's variables in two sessions of 18 answers, goal.g without its constant."""
     rng = np.random.default_rng(3)
     rows = []
     for session in (1, 2):
-        goal = 0.0
+        emotion = goal = 0.0
         for index in range(18):
-            u = float(rng.uniform(0.0, 5.0))
-            belief = 0.8 * u / 5.0 + float(rng.normal(0.0, 0.03))
-            goal = float(np.clip(0.5 * goal + 0.6 * belief + rng.normal(0.0, 0.03), -1, 1))
+            x = float(rng.uniform(-1.0, 1.0))
+            belief = 0.8 * x + float(rng.normal(0.0, 0.03))
+            emotion = float(np.clip(0.9 * emotion + 0.3 * belief + rng.normal(0, 0.03), -1, 1))
+            goal = float(np.clip(0.9 * goal + 0.3 * emotion + rng.normal(0, 0.03), -1, 1))
             rows.append({
                 "participant": "p1", "session": session, "index": index, "puzzle": index,
-                "kind": "end", "time": 10.0 * index, "input.u": u,
-                "input.flag": int(rng.integers(0, 2)), "belief.u": round(belief, 4),
-                "goal.g": round(goal, 4),
+                "kind": "end", "time": 10.0 * index, "input.x": x,
+                "input.flag": int(rng.integers(0, 2)), "belief.x": round(belief, 4),
+                "goal.g": round(goal, 4), "emotion.e": round(emotion, 4),
             })  # fmt: skip
     pd.DataFrame(rows).to_csv(path, index=False)
     return path
@@ -71,9 +41,9 @@ def _tidy(path: Path) -> Path:
 
 @pytest.fixture(scope="module")
 def outcome(tmp_path_factory: pytest.TempPathFactory) -> FitOutcome:
-    folder = tmp_path_factory.mktemp("toy")
-    model = folder / "toy.yaml"
-    model.write_text(TOY)
+    folder = tmp_path_factory.mktemp("tiny")
+    model = folder / "tiny.yaml"
+    model.write_text(TINY_MODEL)
     data = _tidy(folder / "p1.csv")
     fitted = fit_participant(model, [data], (), FitOptions(starts=8, perception_starts=4, seed=5))
     redundancy: dict[str, object] = {"parameters": ["a", "b"], "combinations": ["a + b"]}
@@ -106,17 +76,17 @@ def test_report_names_every_parameter_and_step(outcome: FitOutcome, report: Path
     for step in outcome.simplified.steps:
         assert f"`{step.change.target}`" in text
         assert step.change.reason in text
-    # The linkage the data do not support is the one simplification removes.
-    removed = [s.change.target for s in outcome.simplified.steps if s.accepted]
-    assert "goal.g <- belief.h" in removed
+    # The data were made without goal.g's constant: the report says why that linkage went.
+    removed = [s for s in outcome.simplified.steps if s.change.target == "goal.g <- constant.c"]
+    assert removed and removed[0].accepted and removed[0].change.kind == "remove"
 
 
 def test_report_header_and_tables(outcome: FitOutcome, report: Path) -> None:
     text = report.read_text()
-    for fact in (outcome.data[0]["sha256"], f"seed: {outcome.seed}", outcome.version, "toy"):
+    for fact in (outcome.data[0]["sha256"], f"seed: {outcome.seed}", outcome.version, "tiny"):
         assert fact in text
     assert "`a`, `b`" in text and "`a + b`" in text
-    for variable in ("belief.u", "goal.g"):
+    for variable in ("belief.x", "goal.g", "emotion.e"):
         assert f"| `{variable}` |" in text
 
 
@@ -126,18 +96,19 @@ def test_reached_best_counts_starts_within_one_percent() -> None:
 
 
 def test_estimates_sit_within_their_bounds_with_two_se_bars(outcome: FitOutcome) -> None:
-    # rpk.u <- input.u : slope is declared in [0, 2], on the linear scale.
+    # rpk.x <- input.x : slope is declared in [0, 2], on the linear scale.
     u = outcome.final.uncertainty
-    i = u.ids.index("rpk.u <- input.u : slope")
+    i = u.ids.index("rpk.x <- input.x : slope")
     se = u.se.copy()
-    se[1 - i] = np.inf
+    other = (i + 1) % len(u.ids)
+    se[other] = np.inf
     fit = replace(outcome.final, uncertainty=replace(u, se=se))
     drawn = estimates(fit)
     value = u.value[i]
     assert drawn.position[i] == pytest.approx(value / 2.0)
     assert drawn.low[i] == pytest.approx((value - 2.0 * u.se[i]) / 2.0)
     assert drawn.high[i] == pytest.approx((value + 2.0 * u.se[i]) / 2.0)
-    assert np.isnan(drawn.low[1 - i]) and np.isnan(drawn.high[1 - i])  # no bar for SE inf
+    assert np.isnan(drawn.low[other]) and np.isnan(drawn.high[other])  # no bar for SE inf
 
 
 def test_simplification_figure_takes_structural_fixes_and_no_steps(tmp_path: Path) -> None:
