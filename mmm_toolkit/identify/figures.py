@@ -160,6 +160,9 @@ def scatter(data: Sequence[OneStep], path: Path) -> Path:
     """Measured vs one-step predicted per variable, train and test marked, y = x."""
     figure, axes = _grid(len(data), 3, 3.4, 3.3)
     for ax, series in zip(axes, data, strict=False):
+        if not len(series.point):
+            _message(ax, f"{series.variable}: no answer")
+            continue
         values = np.concatenate([series.measured, series.predicted])
         low, high = float(np.nanmin(values)), float(np.nanmax(values))
         pad = 0.05 * (high - low or 1.0)
@@ -183,26 +186,36 @@ def scatter(data: Sequence[OneStep], path: Path) -> Path:
 
 def time_series(data: Sequence[OneStep], path: Path) -> Path:
     """Per variable: the answers as dots, the one-step predictions as a line per session."""
+    from matplotlib.lines import Line2D
+
     figure, axes = _grid(len(data), 1, 10.0, 2.4)
-    for number, (ax, series) in enumerate(zip(axes, data, strict=False)):
+    labelled = False
+    for ax, series in zip(axes, data, strict=False):
+        if not len(series.point):
+            _message(ax, f"{series.variable}: no answer")
+            continue
         x = np.arange(len(series.point))
         for session in np.unique(series.session):
             inside = series.session == session
             ax.plot(x[inside], series.predicted[inside], color="black", linewidth=1)
             ax.axvline(x[inside][0] - 0.5, color="grey", linewidth=0.6, linestyle=":")
-            if number == 0:
+            if not labelled:
                 ax.annotate(f"session {session}", (x[inside][0] - 0.5, 1.0), xytext=(3, -3),
                             xycoords=("data", "axes fraction"), textcoords="offset points",
                             va="top", fontsize=7, color="grey")  # fmt: skip
-        for name, mask, color, marker in _parts(series):
+        labelled = True
+        for _, mask, color, marker in _parts(series):
             ax.plot(x[mask], series.measured[mask], marker, color=color, markersize=3.5,
-                    label=f"measured ({name})", linestyle="none")  # fmt: skip
+                    linestyle="none")  # fmt: skip
         ax.set_ylabel(series.variable, fontsize=8)
         ax.tick_params(labelsize=7)
     if data:
-        axes[0].lines[0].set_label("one-step prediction")
-        axes[0].legend(fontsize=7, loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=3,
-                       frameon=False)  # fmt: skip
+        handles = [Line2D([], [], color="black", linewidth=1, label="one-step prediction")] + [
+            Line2D([], [], marker=marker, color=color, linestyle="none", markersize=3.5,
+                   label=f"measured ({name})")
+            for name, _, color, marker in _parts(data[0])
+        ]  # fmt: skip
+        figure.legend(handles=handles, fontsize=7, loc="upper right", ncol=3, frameon=False)
         axes[len(data) - 1].set_xlabel(
             "answer, in time order (dotted: a new session; line: one-step prediction)"
         )

@@ -119,3 +119,16 @@ def test_simplification_figure_takes_structural_fixes_and_no_steps(tmp_path: Pat
     for name, drawn in (("some.png", steps), ("none.png", [])):
         data = figures.simplification(drawn, tmp_path / name).read_bytes()
         assert data.startswith(PNG_SIGNATURE) and len(data) > 2_000
+
+
+def test_measured_vs_predicted_takes_a_variable_without_answers(tmp_path: Path) -> None:
+    none, nothing = np.zeros(0, dtype=np.int64), np.zeros(0)
+    empty = figures.OneStep("goal.a", none, none, nothing, nothing, nothing > 0, nothing > 0)
+    point = np.arange(4)
+    some = figures.OneStep(
+        "goal.b", point, np.array([1, 1, 2, 2]), np.array([0.0, 0.1, 0.2, 0.3]),
+        np.array([0.0, 0.12, 0.24, 0.36]), point % 2 == 0, point % 2 == 1,
+    )  # fmt: skip
+    for draw in (figures.scatter, figures.time_series):
+        data = draw([empty, some], tmp_path / f"{draw.__name__}.png").read_bytes()
+        assert data.startswith(PNG_SIGNATURE) and len(data) > 5_000
