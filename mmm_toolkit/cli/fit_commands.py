@@ -64,6 +64,7 @@ def register(subparsers: Subparsers) -> None:
 def run_fit(args: argparse.Namespace) -> int:
     from mmm_toolkit.identify.fit import FitOptions, fit_participant
     from mmm_toolkit.identify.outputs import write_outputs
+    from mmm_toolkit.identify.report import write_report
 
     if args.workers and args.scheduler:
         raise ParameterError("give --workers or --scheduler, not both")
@@ -81,7 +82,7 @@ def run_fit(args: argparse.Namespace) -> int:
             print(f"mmm fit: {text}", file=sys.stderr)
 
     outcome = fit_participant(args.model, args.data, args.variant, options, progress=say)
-    written = write_outputs(outcome, args.output)
+    written = [*write_outputs(outcome, args.output), write_report(outcome, args.output)]
     final = outcome.final
     identified = int(final.uncertainty.identified.sum())
     print(
