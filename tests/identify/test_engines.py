@@ -19,7 +19,12 @@ from mmm_toolkit.identify.checkpoint import StageCheckpoints, fingerprint
 from mmm_toolkit.identify.dataset import build_dataset
 from mmm_toolkit.identify.optimize import Settings, StartResults, draw_starts, minimize
 from mmm_toolkit.identify.residuals import CostSpec, FreeParameters, Residuals
-from mmm_toolkit.identify.strategies import Budget, estimated_ids
+from mmm_toolkit.identify.strategies import (
+    Budget,
+    estimated_ids,
+    perception_cost,
+    run_strategy,
+)
 
 BUDGET = Budget(settings=Settings(max_iterations=30))
 CHUNK = 3
@@ -118,6 +123,34 @@ def test_an_interrupted_stage_resumes_without_repeating_finished_chunks(
     with _runner(checkpoint_dir=tmp_path) as run:  # everything stored now
         _assert_identical(run("joint", residuals, free, starts), uninterrupted)
     assert resumed.calls == 1
+
+
+def test_a_whole_strategy_resumes_from_its_stage_checkpoints(
+    problem: Any, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    residuals, _, _ = problem
+    dataset = residuals.dataset
+    train = {"train": residuals.dataset.targets()}
+
+    def perception() -> Residuals:
+        return Residuals(dataset, perception_cost(dataset.model, residuals.cost), train)
+
+    budget = Budget(starts=7, perception_starts=4, joint_from_best=2, settings=BUDGET.settings)
+    folder = tmp_path / "checkpoints"
+
+    def fit() -> Any:
+        runner = engines.make_stage_runner(budget, chunk_starts=CHUNK, checkpoint_dir=folder)
+        with runner as run:
+            return run_strategy("B", dataset, residuals, perception, budget, 5, run)
+
+    first = fit()
+    assert sorted(p.name for p in folder.iterdir()) == ["cognition", "joint", "perception"]
+    counting = _Counting()
+    monkeypatch.setattr(engines, "minimize", counting)
+    again = fit()
+    assert counting.calls == 0
+    for stage, stored in zip(first.stages, again.stages, strict=True):
+        _assert_identical(stored.results, stage.results)
 
 
 def test_stale_or_damaged_checkpoints_are_recomputed(
