@@ -165,7 +165,11 @@ class DaskWorkers:
         self._cluster: LocalCluster | None = None
         if address is None:
             self._cluster = LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",  # a local cluster listens on loopback only
+                dashboard_address=None,
             )
             address = str(self._cluster.scheduler_address)
         try:
