@@ -124,7 +124,7 @@ def _start_method() -> multiprocessing.context.BaseContext:
 
 
 class ProcessWorkers:
-    """A local pool of spawned processes, started on first use and kept until closed."""
+    """A local pool of worker processes, started on first use and kept until closed."""
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
