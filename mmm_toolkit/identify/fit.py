@@ -30,6 +30,7 @@ from mmm_toolkit.identify.split import Split, SplitMethod, blocked_train_mask, s
 from mmm_toolkit.identify.strategies import Budget, StageRunner, Strategy, in_process, stage_seed
 from mmm_toolkit.identify.thresholds import fit_decision_thresholds
 from mmm_toolkit.spec.loader import load_document
+from mmm_toolkit.spec.model import Identification
 from mmm_toolkit.validate import validate_document
 
 
@@ -96,6 +97,16 @@ def equivalent_values(
     return result
 
 
+def budget_of(options: FitOptions, settings: Identification) -> Budget:
+    """The starts and optimizer settings of a fit: the options, else the model file's."""
+    return Budget(
+        starts=options.starts or settings.restarts,
+        perception_starts=options.perception_starts or settings.perception_restarts,
+        optimizer=options.optimizer,
+        settings=Settings(max_iterations=settings.iterations),
+    )
+
+
 def file_digest(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
@@ -106,10 +117,13 @@ def fit_participant(
     variants: Sequence[str] = (),
     options: FitOptions | None = None,
     *,
-    runner: StageRunner | None = None,
+    runner: Callable[[Budget], StageRunner] | None = None,
     progress: Callable[[str], None] = lambda _: None,
 ) -> FitOutcome:
-    """Fit one participant (see the module docstring)."""
+    """Fit one participant (see the module docstring).
+
+    runner: makes the stage runner from the budget (default: every start in this process).
+    """
     started = time.perf_counter()
     options = options or FitOptions()
     document = load_document(model_path)
@@ -129,12 +143,7 @@ def fit_participant(
         block=settings.split_block,
         train_per_block=settings.split_train_per_block,
     )
-    budget = Budget(
-        starts=options.starts or settings.restarts,
-        perception_starts=options.perception_starts or settings.perception_restarts,
-        optimizer=options.optimizer,
-        settings=Settings(max_iterations=settings.iterations),
-    )
+    budget = budget_of(options, settings)
     context = FitContext(
         table,
         dataset.normalization,
@@ -143,7 +152,7 @@ def fit_participant(
         budget,
         settings,
         seed,
-        runner or in_process(budget),
+        (runner or in_process)(budget),
     )
     progress(f"{dataset.n_points} data points, {int(split.train.sum())} for training")
     # Thresholds read measured states and observed actions only, never the test points:

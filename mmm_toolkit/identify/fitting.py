@@ -61,6 +61,7 @@ class FitContext:
     settings: Identification
     seed: int
     runner: StageRunner
+    stage_prefix: str = ""  # makes stage names (and their checkpoints) unique per step
 
 
 @dataclass(frozen=True)
@@ -149,7 +150,8 @@ def _warm_stage(
     if n_random:
         random = draw_starts(free, n_random, stage_seed(context.seed, 100), context.budget.design)
         starts = np.vstack([starts, random])
-    return Stage(f"refit-{name}", free, context.runner(f"refit-{name}", residuals, free, starts))
+    stage = f"{context.stage_prefix}refit-{name}"
+    return Stage(stage, free, context.runner(stage, residuals, free, starts))
 
 
 def carry_over(old: CompiledModel, theta: FloatArray, new: CompiledModel) -> FloatArray:

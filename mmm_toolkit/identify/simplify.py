@@ -16,7 +16,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -113,6 +113,7 @@ def simplify(
     edit = ModelEdit(base.data)
     state = Simplified(edit, first)
     if structural:
+        context = replace(context, stage_prefix="structural-")
         for change in structural:
             edit = edit.with_change(change, _table(state.fit))
         spec = edited_spec(base, edit)
@@ -126,7 +127,8 @@ def simplify(
         )
     tried: set[tuple[str, str]] = set()
     while not state.fit.uncertainty.identified.all():
-        current = _validation_fit(context, state.fit)
+        before = replace(context, stage_prefix=f"before-step{len(state.steps) + 1}-")
+        current = _validation_fit(before, state.fit)
         for change in candidates(state.fit):
             if (change.kind, change.target) in tried:
                 continue
@@ -146,6 +148,7 @@ def simplify(
 def _try(
     context: FitContext, base: Document, state: Simplified, current: ModelFit, change: Change
 ) -> tuple[Step, Simplified | None]:
+    context = replace(context, stage_prefix=f"step{len(state.steps) + 1}-")
     edit = state.edit.with_change(change, _table(state.fit))
     spec = edited_spec(base, edit)
     model = compile_model(spec)

@@ -169,3 +169,17 @@ def test_a_data_file_that_does_not_fit_is_one_line(
     err = capsys.readouterr().err
     assert code == 1
     assert "broken.csv" in err and "goal.g" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_rerun_resumes_from_the_checkpoints(toy_files: tuple[Path, Path], tmp_path: Path) -> None:
+    model_path, data_path = toy_files
+    command = ["fit", str(model_path), str(data_path), "--quiet", "-o", str(tmp_path)]
+    assert main(command) == 0
+    first = json.loads((tmp_path / FIT_FILE).read_text())
+    chunks = sorted((tmp_path / "checkpoints").rglob("*.npz"))
+    assert chunks, "finished starts are checkpointed in the output folder"
+    stamps = [p.stat().st_mtime_ns for p in chunks]
+    assert main(command) == 0
+    second = json.loads((tmp_path / FIT_FILE).read_text())
+    assert second["parameters"] == first["parameters"]
+    assert [p.stat().st_mtime_ns for p in chunks] == stamps  # reused, not recomputed
