@@ -55,10 +55,38 @@ class Problem:
         }
 
 
+def describe(value: object, limit: int = 40) -> str:
+    """A value as a message shows it: its repr, cut to `limit` characters (a cell can be huge)."""
+    text = repr(value.item() if hasattr(value, "item") and callable(value.item) else value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def summary(problems: list[Problem]) -> str:
+    """One line for many problems: the first error, and how many more there are."""
+    errors = [p for p in problems if p.severity is Severity.ERROR] or problems
+    if not errors:
+        return "invalid input"
+    more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+    return errors[0].as_text() + more
+
+
 class MMMError(Exception):
     """Base class of every error the toolkit raises on purpose."""
 
     exit_code = 1
+
+    def one_line(self) -> str:
+        """The message as the command line prints it: a single line."""
+        return "; ".join(line.strip() for line in str(self).splitlines() if line.strip())
+
+
+class ProblemsError(MMMError):
+    """An input with located problems; carries every one, and prints the first on one line."""
+
+    problems: list[Problem]
+
+    def one_line(self) -> str:
+        return summary(self.problems)
 
 
 class InputUnreadableError(MMMError):
@@ -67,15 +95,12 @@ class InputUnreadableError(MMMError):
     exit_code = 2
 
 
-class SpecError(MMMError):
+class SpecError(ProblemsError):
     """A model file with problems; carries every problem found."""
 
     def __init__(self, problems: list[Problem]) -> None:
         self.problems = problems
-        errors = [p for p in problems if p.severity is Severity.ERROR]
-        first = errors[0].as_text() if errors else "invalid model"
-        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
-        super().__init__(first + more)
+        super().__init__(summary(problems))
 
 
 class OutputError(MMMError):

@@ -283,7 +283,6 @@ variants:
       cognition:
         linkages:
           bias.game_difficulty <- emotion.frustrated: {schedule: sign}
-          bias.game_difficulty <- emotion.bored: {schedule: sign}
           goal.quit_game <- emotion.frustrated: {schedule: sign}
           goal.quit_game <- emotion.bored: {schedule: sign}
           goal.change_game_difficulty <- emotion.frustrated: {schedule: sign}

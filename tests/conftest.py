@@ -29,14 +29,17 @@ variables:
     concept: believed x
     range: [-1, 1]
     measured: true
+    question: {text: how sure of x}
   goal.g:
     concept: a goal
     range: [-1, 1]
     measured: true
+    question: {text: how much you want g}
   emotion.e:
     concept: an emotion
     range: [-1, 1]
     measured: true
+    question: {text: how you feel}
   constant.c:
     concept: a trait
     value: 1

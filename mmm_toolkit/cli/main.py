@@ -54,7 +54,7 @@ def dispatch(args: argparse.Namespace) -> int:
     try:
         return handler(args)
     except MMMError as error:
-        print(f"mmm {args.command}: {error}", file=sys.stderr)
+        print(f"mmm {args.command}: {error.one_line()}", file=sys.stderr)
         return error.exit_code
     except KeyboardInterrupt:
         print(f"mmm {args.command}: interrupted", file=sys.stderr)

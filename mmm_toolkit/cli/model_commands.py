@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import re
 import sys
 from collections.abc import Sequence
@@ -250,11 +249,6 @@ def parameter_summary(table: Sequence[ParameterInfo]) -> str:
     )
 
 
-def _json_safe(value: object) -> object:
-    # JSON has no infinity or NaN; an open bound is written as null.
-    return None if isinstance(value, float) and not math.isfinite(value) else value
-
-
 def _params(args: argparse.Namespace) -> int:
     spec = _load_spec(args.file, args.variant)
     if spec is None:
@@ -262,8 +256,8 @@ def _params(args: argparse.Namespace) -> int:
     table = parameter_table(spec)
     shown = table if args.all else [p for p in table if p.estimate]
     if args.format == "json":
-        rows = [{k: _json_safe(v) for k, v in p.as_dict().items()} for p in shown]
-        print(json.dumps(rows, indent=2))
+        # Validation leaves only finite numbers, so the output is strict JSON.
+        print(json.dumps([p.as_dict() for p in shown], indent=2, allow_nan=False))
     else:
         print(format_table(shown))
         print(parameter_summary(table))

@@ -43,7 +43,15 @@ from typing import Literal
 import numpy as np
 import pandas as pd
 
-from mmm_toolkit.errors import DataError, InputUnreadableError, Location, Problem, Severity
+from mmm_toolkit.errors import (
+    DataError,
+    InputUnreadableError,
+    Location,
+    Problem,
+    ProblemsError,
+    Severity,
+    describe,
+)
 
 REQUIRED_COLUMNS = ("participant", "session", "index", "puzzle", "kind", "time")
 OPTIONAL_COLUMNS = ("label",)
@@ -89,7 +97,7 @@ class Scale:
 DEFAULT_SCALE = Scale()
 
 
-class SessionDataError(DataError):
+class SessionDataError(DataError, ProblemsError):
     """Invalid session data; carries every problem found and lists them in its message."""
 
     def __init__(self, source: str, problems: Sequence[Problem]) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+import sys
 from typing import Any
 
 import yaml
@@ -12,6 +13,9 @@ import yaml
 from mmm_toolkit.errors import InputUnreadableError, Location
 
 NodePath = tuple[str | int, ...]
+
+#: What a model file is, for the messages of a file that is not one.
+MODEL_FILE = "a model file (a mapping of sections: mmm, model, variables, ...)"
 
 #: Most nodes one file may expand to; aliases can repeat a subtree exponentially often.
 MAX_NODES = 200_000
@@ -39,6 +43,19 @@ class Document:
 def _location(source: str, node: yaml.Node) -> Location:
     mark = node.start_mark
     return Location(source, mark.line + 1, mark.column + 1)
+
+
+def _scalar(source: str, loader: yaml.SafeLoader, node: yaml.Node) -> Any:
+    """A node as a Python value; an integer too long for Python to convert is located."""
+    try:
+        return loader.construct_object(node, deep=True)
+    except ValueError:
+        # Python converts integers of at most sys.get_int_max_str_digits() digits.
+        digits = sum(c.isdigit() for c in str(getattr(node, "value", "")))
+        raise InputUnreadableError(
+            f"{_location(source, node)}: a whole number of {digits} digits is too long to read; "
+            f"write one of at most {sys.get_int_max_str_digits()} digits"
+        ) from None
 
 
 class _Builder:
@@ -70,7 +87,7 @@ class _Builder:
                 return self._mapping(node, path)
             if isinstance(node, yaml.SequenceNode):
                 return [self.build(item, (*path, i)) for i, item in enumerate(node.value)]
-            return self.loader.construct_object(node, deep=True)
+            return _scalar(self.source, self.loader, node)
         finally:
             self._active.discard(id(node))
 
@@ -81,7 +98,7 @@ class _Builder:
                 raise InputUnreadableError(
                     f"{_location(self.source, key_node)}: a mapping key must be a plain value"
                 )
-            key = self.loader.construct_object(key_node)
+            key = _scalar(self.source, self.loader, key_node)
             key_path = (*path, key if isinstance(key, str | int) else str(key))
             if key in result:
                 self.duplicates.append((key_path, _location(self.source, key_node)))
@@ -102,8 +119,11 @@ def _reader_error(error: yaml.reader.ReaderError, text: str, source: str) -> Inp
     )
 
 
-def parse_document(text: str, source: str) -> Document:
-    """Parse YAML text; raise InputUnreadableError when it is not a YAML mapping."""
+def parse_document(text: str, source: str, expected: str = MODEL_FILE) -> Document:
+    """Parse YAML text; raise InputUnreadableError when it is not a YAML mapping.
+
+    `expected` names what the file should be, for the messages of an empty or list file.
+    """
     try:
         # The reader checks every character in its constructor, before any parsing.
         loader = yaml.SafeLoader(text)
@@ -112,7 +132,7 @@ def parse_document(text: str, source: str) -> Document:
     try:
         root = loader.get_single_node()
         if root is None:
-            raise InputUnreadableError(f"{source}: the file is empty; a model file is a mapping")
+            raise InputUnreadableError(f"{source}: the file is empty; expected {expected}")
         builder = _Builder(source, loader)
         data = builder.build(root, ())
     except yaml.MarkedYAMLError as error:
@@ -127,7 +147,7 @@ def parse_document(text: str, source: str) -> Document:
         loader.dispose()
     if not isinstance(data, dict):
         raise InputUnreadableError(
-            f"{source}: the top level is a {type(data).__name__}, not a mapping of sections"
+            f"{source}: the top level is a {type(data).__name__}; expected {expected}"
         )
     return Document(source, data, builder.locations, builder.duplicates)
 
@@ -153,6 +173,6 @@ def read_text(path: str | Path) -> str:
         ) from None
 
 
-def load_document(path: str | Path) -> Document:
-    """Read and parse one YAML file."""
-    return parse_document(read_text(path), str(path))
+def load_document(path: str | Path, expected: str = MODEL_FILE) -> Document:
+    """Read and parse one YAML file; `expected` says what it should be (see parse_document)."""
+    return parse_document(read_text(path), str(path), expected)

@@ -16,7 +16,10 @@ FORMAT_VERSION = 1
 
 
 class StrictModel(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, use_enum_values=False)
+    # No NaN or infinity anywhere: a non-finite number turns a whole simulation into NaN.
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, use_enum_values=False, allow_inf_nan=False
+    )
 
 
 class Kind(StrEnum):

@@ -33,12 +33,14 @@ def split_link(element_id: str) -> tuple[str, str] | None:
 class _Overlay:
     """Applies one variant to a deep copy of the document, collecting problems."""
 
-    def __init__(self, document: Document, name: str) -> None:
+    def __init__(self, document: Document, name: str, removed: set[NodePath]) -> None:
         self.document = document
         self.data: dict[str, Any] = document.data
         self.name = name
         self.origin: NodePath = ("variants", name)
         self.problems: list[Problem] = []
+        #: (collection..., key) of every element removed so far, by this or an earlier overlay
+        self.removed = removed
 
     # -- helpers -------------------------------------------------------------------------
 
@@ -98,8 +100,12 @@ class _Overlay:
         collection = self._collection(path)
         if collection is None or key not in collection:
             return False
-        del collection[key]
+        self._delete(path, collection, key)
         return True
+
+    def _delete(self, path: tuple[str, ...], collection: dict[str, Any], key: str) -> None:
+        del collection[key]
+        self.removed.add((*path, key))
 
     def _intention_terms(self, intention_id: str) -> dict[str, Any] | None:
         intentions = self._collection(("decision", "intentions")) or {}
@@ -112,7 +118,7 @@ class _Overlay:
         for path in _LINK_COLLECTIONS:
             collection = self._collection(path) or {}
             for key in [k for k in collection if variable_id in (split_link(str(k)) or ())]:
-                del collection[key]
+                self._delete(path, collection, key)
         keyed_by_variable: tuple[tuple[str, ...], ...] = (
             ("cognition", "self_weights"),
             ("control", "candidates"),
@@ -127,7 +133,7 @@ class _Overlay:
             if terms is not None and variable_id in terms:
                 del terms[variable_id]
                 if not terms:
-                    del intentions[intention_id]
+                    self._delete(("decision", "intentions"), intentions, intention_id)
                     self._pop(("variables",), intention_id)
         actions = self._collection(("decision", "actions")) or {}
         self._pop(("decision", "actions"), variable_id)
@@ -135,7 +141,7 @@ class _Overlay:
             # Overlays are not validated yet: a value that is not an id (even an unhashable
             # list) is left for the schema stage to report.
             if isinstance(intention_id, str) and intention_id not in intentions:
-                del actions[action_id]
+                self._delete(("decision", "actions"), actions, action_id)
                 self._pop(("variables",), action_id)
         self._drop_constraints(actions)
 
@@ -204,7 +210,14 @@ class _Overlay:
             elif target is not None and (mode == "add" or present):
                 target[key] = copy.deepcopy(entry)
                 self._move_locations((*where, key), (*path, key))
-            # A replace of an absent element is skipped: an earlier overlay removed it.
+            elif (*path, key) not in self.removed:
+                self._problem(
+                    (*where, key),
+                    f"variant '{self.name}' replaces {kind} '{key}', which the model does not "
+                    "have",
+                    "use 'add' for a new element, or correct the id",
+                )
+            # Else skipped: an earlier overlay removed the element, so there is none to replace.
 
 
 def _iter_remove(variant: Any) -> Iterator[tuple[int, Any]]:
@@ -223,9 +236,15 @@ def apply_variants(document: Document, names: Sequence[str]) -> tuple[Document, 
     variants = merged.data.get("variants")
     variants = variants if isinstance(variants, dict) else {}
     problems: list[Problem] = []
+    removed: set[NodePath] = set()
     for name in names:
         if name not in variants:
-            known = ", ".join(variants) or "none"
+            # A hint that names no variant when there is none to use.
+            known = (
+                f"use one of: {', '.join(variants)}"
+                if variants
+                else "the model has no variants: drop the --variant option"
+            )
             problems.append(
                 Problem(
                     Severity.ERROR,
@@ -233,11 +252,11 @@ def apply_variants(document: Document, names: Sequence[str]) -> tuple[Document, 
                     # The option has no place in the file; point at the variants it offers.
                     document.locate(("variants",)),
                     f"the model has no variant '{name}'",
-                    f"use one of: {known}",
+                    known,
                 )
             )
             continue
-        overlay = _Overlay(merged, name)
+        overlay = _Overlay(merged, name, removed)
         variant = variants[name]
         for index, element_id in _iter_remove(variant):
             overlay.remove(str(element_id), ("variants", name, "remove", index))

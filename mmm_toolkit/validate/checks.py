@@ -30,7 +30,7 @@ from mmm_toolkit.spec.model import (
     VariableType,
 )
 from mmm_toolkit.spec.parameters import kind_of, parameter_table, piece_labels
-from mmm_toolkit.spec.variants import split_link
+from mmm_toolkit.spec.variants import LINK, split_link
 
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
@@ -94,6 +94,56 @@ def check_duplicate_keys(ctx: Context) -> Iterator[Problem]:
         )
 
 
+#: Collections keyed by `<target> <- <source>`, and what their elements are called.
+_LINK_KEYED: tuple[tuple[tuple[str, str], str], ...] = (
+    (("perception", "reasoning"), "reasoning term"),
+    (("cognition", "linkages"), "linkage"),
+)
+
+
+def check_link_spelling(ctx: Context) -> Iterator[Problem]:
+    """One spelling per link: `a <- b` and `a  <-  b` are the same weight, written twice."""
+    sections = {
+        "reasoning": ctx.spec.perception.reasoning,
+        "linkages": ctx.spec.cognition.linkages,
+    }
+    for (module, section), what in _LINK_KEYED:
+        first: dict[str, str] = {}
+        for key in sections[section]:
+            link = split_link(key)
+            if link is None:
+                continue  # check_reasoning and check_linkages report the malformed key
+            canonical = f"{link[0]}{LINK}{link[1]}"
+            path = (module, section, key)
+            if canonical in first:
+                yield ctx.problem(
+                    "duplicate-id",
+                    path,
+                    f"the {what} '{key}' is '{first[canonical]}' again, written with other "
+                    "spacing: the same weight twice",
+                    f"remove one of the two '{canonical}'",
+                )
+                continue
+            first[canonical] = key
+            if key != canonical:
+                yield ctx.problem(
+                    "link-id",
+                    path,
+                    f"the {what} '{key}' is not written as its parameter id",
+                    f"write it '{canonical}' (one space either side of '<-')",
+                )
+
+
+def check_variables_declared(ctx: Context) -> Iterator[Problem]:
+    if not ctx.spec.variables:
+        yield ctx.problem(
+            "no-variables",
+            ("variables",),
+            "the model declares no variables",
+            "declare them under 'variables:', e.g. 'input.x: {concept: what x means}'",
+        )
+
+
 def check_variable_ids(ctx: Context) -> Iterator[Problem]:
     kinds = ", ".join(k.value for k in Kind)
     for variable_id in ctx.spec.variables:
@@ -128,6 +178,13 @@ def check_kind_fields(ctx: Context) -> Iterator[Problem]:
                 f"'{variable_id}' is marked measured, but only beliefs, goals and emotions "
                 "are states that a questionnaire can measure",
                 "remove 'measured', or measure a belief, goal or emotion instead",
+            )
+        if variable.measured and variable.question is None and kind in STATE_KINDS:
+            yield ctx.problem(
+                "question-missing",
+                (*path, "measured"),
+                f"'{variable_id}' is measured but has no question to ask",
+                "add 'question: {text: \"How ...?\", scale: [0, 10]}' or remove 'measured'",
             )
         if variable.question is not None and not variable.measured:
             yield ctx.problem(
@@ -368,8 +425,6 @@ def _schedule(
                 f"the {side} breakpoints of '{key}' are not strictly increasing: {breakpoints}",
                 "sort them and remove repeated values: each piece must be a non-empty interval",
             )
-        if any(not math.isfinite(b) for b in breakpoints):
-            yield ctx.problem("breakpoints", where, f"'{key}' has a non-finite breakpoint", "")
         if labels is not None and len(labels) != len(breakpoints) + 1:
             yield ctx.problem(
                 "breakpoints",
@@ -599,6 +654,11 @@ def check_control(ctx: Context) -> Iterator[Problem]:
 def check_unused(ctx: Context) -> Iterator[Problem]:
     # A link set aside by the schema stage is already reported; its source is not unused.
     set_aside = {end for key in ctx.invalid_ids for end in split_link(key) or ()}
+    # Nor is the source of a link into a variable set aside (the link left the diagram).
+    links = [*ctx.spec.perception.reasoning, *ctx.spec.cognition.linkages]
+    for target, source in filter(None, map(split_link, links)):
+        if target in ctx.invalid_ids:
+            set_aside.add(source)
     for node, data in ctx.graph.nodes(data=True):
         kind: Kind = data["kind"]
         if kind is Kind.ACTION or ctx.graph.out_degree(node) > 0 or node in set_aside:
@@ -635,6 +695,8 @@ def check_reasoning_fields(ctx: Context) -> Iterator[Problem]:
 
 CHECKS: tuple[Check, ...] = (
     check_duplicate_keys,
+    check_link_spelling,
+    check_variables_declared,
     check_variable_ids,
     check_kind_fields,
     check_ranges,

@@ -7,13 +7,14 @@ aside and the rest is validated again, so that stage 2 can still check everythin
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 from pydantic import ValidationError
 from pydantic_core import ErrorDetails
 
-from mmm_toolkit.errors import Problem, Severity
+from mmm_toolkit.errors import Problem, Severity, describe
 from mmm_toolkit.spec.loader import Document, NodePath
 from mmm_toolkit.spec.model import OVERLAY_COLLECTIONS, ModelSpec
 
@@ -92,12 +93,9 @@ def _yaml_text(value: Any) -> str:
     """A scalar as YAML spells it (null, true), so a message shows what the user wrote."""
     if value is None or isinstance(value, bool):
         return {None: "null", True: "true", False: "false"}[value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return {"nan": ".nan", "inf": ".inf", "-inf": "-.inf"}[str(value)]
     return str(value)
-
-
-def _describe(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _message(error: ErrorDetails, path: NodePath) -> tuple[str, str]:
@@ -117,13 +115,19 @@ def _message(error: ErrorDetails, path: NodePath) -> tuple[str, str]:
         # The path ends at the tag field (see _error_path); name the element that has it.
         owner = str(path[-2]) if len(path) > 1 else name
         return (
-            f"'{owner}' has an unknown {name} {_describe(context.get('tag'))}",
+            f"'{owner}' has an unknown {name} {describe(context.get('tag'))}",
             f"use one of {context.get('expected_tags', '')}",
+        )
+    if kind == "finite_number":
+        return (
+            f"'{name}' must be a finite number, not {_yaml_text(error.get('input'))}",
+            "write a finite number: .nan and .inf (and numbers beyond 1.7e+308) have no "
+            "place in a model",
         )
     if kind == "union_tag_not_found":
         return f"'{name}' needs a 'family'", "add family: affine | exponential | boolean"
     text = error["msg"][0].lower() + error["msg"][1:]
-    return f"'{name}': {text} (got {_describe(error.get('input'))})", "correct the value"
+    return f"'{name}': {text} (got {describe(error.get('input'))})", "correct the value"
 
 
 def _collection_entry(path: NodePath) -> tuple[tuple[str, ...], str | int] | None:

@@ -105,14 +105,13 @@ def test_json(capsys: pytest.CaptureFixture[str], shipped_model: Path) -> None:
     assert by_id["goal : self_weight"]["estimate"] is False
 
 
-def test_json_writes_open_bounds_as_null(
+def test_a_non_finite_fixed_value_is_an_error(
     capsys: pytest.CaptureFixture[str], write_yaml: WriteYaml
 ) -> None:
     text = TINY_MODEL.replace("    goal: 0.9\n", "    goal: {initial: .inf, estimate: false}\n")
-    code, out, _ = _run(capsys, str(write_yaml(text)), "--format", "json", "--all")
-    assert code == 0
-    row = next(r for r in json.loads(out) if r["id"] == "goal : self_weight")
-    assert row["initial"] is None
+    code, out, err = _run(capsys, str(write_yaml(text)), "--format", "json", "--all")
+    assert (code, out) == (1, "")
+    assert "'initial' must be a finite number, not .inf" in err
 
 
 def test_invalid_model_prints_its_problems_and_exits_1(

@@ -22,6 +22,7 @@ VARIABLE = "  rpk.x:\n"
 INPUT_X = "  input.x:\n    concept: an input\n"
 PK_X = "  pk.x:\n    concept: perceived x\n"
 BELIEF_X = "    concept: believed x\n    range: [-1, 1]\n    measured: true\n"
+QUESTION_X = "    question: {text: how sure of x}\n"
 GOAL = "    concept: a goal\n"
 LINKS = "    goal.g <- constant.c: estimate\n"
 SLOPE = "      slope: {bounds: [0, 2]}\n"
@@ -38,6 +39,14 @@ def case(
 
 CASES = [
     case("duplicate-id", VARIABLE, "@  input.x:\n    concept: twice\n" + VARIABLE),
+    case(
+        "duplicate-id",
+        LINKS,
+        LINKS + "@    goal.g  <-  constant.c: 0.1\n",
+        name="same-link-other-spacing",
+    ),
+    case("link-id", LINKS, LINKS + "@    goal.g <-  belief.x: 0.1\n", name="spacing"),
+    case("question-missing", QUESTION_X, "", expect="    measured: true"),
     case("variable-id", VARIABLE, "@  thing.x:\n    concept: what\n" + VARIABLE, name="kind"),
     case(
         "variable-id",
@@ -56,7 +65,7 @@ CASES = [
     ),
     case("range", "believed x\n    range: [-1, 1]\n", "believed x\n@    range: [1, -1]\n"),
     case("initial-outside-range", BELIEF_X, BELIEF_X + "@    initial: 3\n"),
-    case("answer-scale", BELIEF_X, BELIEF_X + "@    question: {text: q, scale: [10, 0]}\n"),
+    case("answer-scale", QUESTION_X, "@    question: {text: q, scale: [10, 0]}\n"),
     case("access", INPUT_X, INPUT_X + "@    captured_by: input.flag\n", name="not-keep-last"),
     case(
         "access",
@@ -227,10 +236,16 @@ def test_a_loop_through_a_state_is_fine() -> None:
     assert _problems(text) == []
 
 
+def test_a_model_without_variables() -> None:
+    text = "mmm: 1\nmodel: {name: empty}\nvariables: {}\n"
+    [problem] = _problems(text)
+    assert (problem.check, problem.severity, problem.location.line) == ("no-variables", E, 3)
+
+
 def test_every_check_of_checks_py_has_a_case(repo_root: Path) -> None:
     source = Path(checks.__file__).read_text(encoding="utf-8")
     names = set(re.findall(r'ctx\.problem\(\s*"([a-z-]+)"', source)) | {"duplicate-id"}
-    covered = {str(getattr(p, "values")[0]) for p in CASES} | {"algebraic-loop"}  # noqa: B009
+    covered = {str(getattr(p, "values")[0]) for p in CASES} | {"algebraic-loop", "no-variables"}  # noqa: B009
     assert names - covered == set()
 
 
