@@ -16,6 +16,7 @@ import networkx as nx
 
 from mmm_toolkit.errors import OutputError
 from mmm_toolkit.graph import LAYER_OF_KIND
+from mmm_toolkit.output import write_atomically, write_text_atomically
 from mmm_toolkit.spec.model import MODULE_OF_KIND, Kind, Module
 
 SUPPORTED_SUFFIXES: tuple[str, ...] = (".svg", ".png", ".dot")
@@ -347,11 +348,7 @@ def write_diagram(graph: nx.DiGraph, path: str | Path) -> Path:
     """Write the diagram to `path`: .dot as DOT text, .svg or .png rendered with matplotlib."""
     target = Path(path)
     suffix = check_suffix(target)
-    try:
-        if suffix == ".dot":
-            target.write_text(to_dot(graph), encoding="utf-8")
-        else:
-            render(graph, target, suffix[1:])
-    except OSError as error:
-        raise OutputError(f"{target}: cannot be written ({error.strerror or error})") from None
-    return target
+    if suffix == ".dot":
+        return write_text_atomically(target, to_dot(graph))
+    # The temporary file has no such suffix: the format is given explicitly.
+    return write_atomically(target, lambda temporary: render(graph, temporary, suffix[1:]))

@@ -2,8 +2,27 @@
 
 from __future__ import annotations
 
+import difflib
+import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from enum import StrEnum
+
+#: A run of this many characters without a space is cut in messages (a huge id or cell).
+_LONGEST_WORD = 120
+_WORD = re.compile(rf"\S{{{_LONGEST_WORD + 1},}}")
+
+
+def shorten_words(text: str) -> str:
+    """`text` with every over-long run of non-space characters cut in its middle."""
+    half = _LONGEST_WORD // 2 - 2
+    return _WORD.sub(lambda m: f"{m[0][:half]}...{m[0][-half:]}", text)
+
+
+def suggestion(word: str, candidates: Iterable[str]) -> str:
+    """' (did you mean ...?)' with the closest of `candidates`, or nothing."""
+    close = difflib.get_close_matches(word, list(candidates), n=2, cutoff=0.8)
+    return f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
 
 
 class Severity(StrEnum):
@@ -40,7 +59,7 @@ class Problem:
 
     def as_text(self) -> str:
         text = f"{self.location}: {self.severity.value} [{self.check}] {self.message}"
-        return f"{text} (fix: {self.fix})" if self.fix else text
+        return shorten_words(f"{text} (fix: {self.fix})" if self.fix else text)
 
     def as_dict(self) -> dict[str, object]:
         return {
@@ -77,7 +96,8 @@ class MMMError(Exception):
 
     def one_line(self) -> str:
         """The message as the command line prints it: a single line."""
-        return "; ".join(line.strip() for line in str(self).splitlines() if line.strip())
+        lines = (line.strip() for line in str(self).splitlines())
+        return shorten_words("; ".join(line for line in lines if line))
 
 
 class ProblemsError(MMMError):

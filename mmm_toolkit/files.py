@@ -1,60 +1,114 @@
 """Small input files beside a model: parameter sets, states, normalizations, step tables.
 
-Every reader names the file (and the line where it can) in its errors.
+Every reader names the file (and the line, or the row and column, where it can) in its errors.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Collection, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
 import yaml
 
-from mmm_toolkit.errors import DataError, InputUnreadableError, ParameterError
+from mmm_toolkit.errors import (
+    DataError,
+    InputUnreadableError,
+    Location,
+    ParameterError,
+    describe,
+    suggestion,
+)
+from mmm_toolkit.output import write_text_atomically
 from mmm_toolkit.spec.loader import Document, NodePath, load_document
 
+if TYPE_CHECKING:
+    from mmm_toolkit.compile.model import CompiledModel
 
-def _numbers(document: Document, mapping: Any, path: NodePath, what: str) -> dict[str, float]:
+PARAMETER_FILE = "a parameter file (a mapping of parameter id: number)"
+
+
+@dataclass(frozen=True)
+class NumberFile:
+    """Numbers by id read from one YAML file, and where each id is written."""
+
+    source: str
+    values: dict[str, float]
+    locations: dict[str, Location]
+
+    def where(self, key: str) -> Location:
+        return self.locations.get(key, Location(self.source))
+
+
+def finite_number(value: Any) -> float | None:
+    """The value as a finite float, or None when it is not a number or not finite."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    try:
+        number = float(value)
+    except OverflowError:  # an integer beyond the largest float
+        return None
+    return number if math.isfinite(number) else None
+
+
+def _numbers(document: Document, mapping: Any, path: NodePath, what: str) -> NumberFile:
     if not isinstance(mapping, dict):
         location = document.locate(path)
         raise ParameterError(f"{location}: {what} must be a mapping of id: number")
-    result = {}
+    for key_path, location in document.duplicate_keys:
+        if key_path[:-1] == path:
+            raise ParameterError(
+                f"{location}: '{key_path[-1]}' is given twice; remove one of the two"
+            )
+    values, locations = {}, {}
     for key, value in mapping.items():
         location = document.locate((*path, key))
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        number = finite_number(value)
+        if number is None:
+            kind = "a finite number" if isinstance(value, int | float) else "a number"
             raise ParameterError(
-                f"{location}: the value of '{key}' must be a number, not {value!r}"
+                f"{location}: the value of '{key}' must be {kind}, not {describe(value)}"
             )
-        if not math.isfinite(value):
-            raise ParameterError(f"{location}: the value of '{key}' must be finite")
-        result[str(key)] = float(value)
-    return result
+        values[str(key)] = number
+        locations[str(key)] = location
+    return NumberFile(document.source, values, locations)
 
 
-def read_parameter_file(path: str | Path) -> dict[str, float]:
+def read_parameters(path: str | Path) -> NumberFile:
     """Parameter values by id: a flat mapping, or `parameters:` (and `thresholds:`) sections."""
-    document = load_document(path)
+    document = load_document(path, PARAMETER_FILE)
     data = document.data
     if "parameters" not in data:
         return _numbers(document, data, (), "a parameter file")
     values = _numbers(document, data["parameters"], ("parameters",), "'parameters'")
-    if "thresholds" in data:
-        values.update(_numbers(document, data["thresholds"], ("thresholds",), "'thresholds'"))
-    return values
+    if "thresholds" not in data:
+        return values
+    thresholds = _numbers(document, data["thresholds"], ("thresholds",), "'thresholds'")
+    for key in set(values.values) & set(thresholds.values):
+        raise ParameterError(f"{thresholds.where(key)}: '{key}' is given in both sections")
+    return NumberFile(
+        document.source,
+        {**values.values, **thresholds.values},
+        {**values.locations, **thresholds.locations},
+    )
 
 
-def read_mapping_file(
-    path: str | Path, what: str, section: tuple[str | int, ...] = ()
-) -> dict[str, float]:
+def read_parameter_file(path: str | Path) -> dict[str, float]:
+    """The values of :func:`read_parameters`."""
+    return read_parameters(path).values
+
+
+def read_numbers(path: str | Path, what: str, section: tuple[str | int, ...] = ()) -> NumberFile:
     """A mapping of id: number, such as an initial state or a normalization.
 
     With `section`, a file that has that section (e.g. a ground truth's `normalization` or
     `initial_states: {1: ...}`) is read there; a flat file is read whole.
     """
-    document = load_document(path)
+    document = load_document(path, f"{what} (a mapping of id: number)")
     node: Any = document.data
     if section and isinstance(node, dict) and section[0] in node:
         for index, key in enumerate(section):
@@ -66,45 +120,156 @@ def read_mapping_file(
     return _numbers(document, node, (), what)
 
 
+def read_mapping_file(
+    path: str | Path, what: str, section: tuple[str | int, ...] = ()
+) -> dict[str, float]:
+    """The values of :func:`read_numbers`."""
+    return read_numbers(path, what, section).values
+
+
+# --- numbers that must fit the model ---------------------------------------------------------
+
+
+def parameter_theta(model: CompiledModel, numbers: NumberFile) -> np.ndarray:
+    """theta from a parameter file: every id known, every estimated one given, inside bounds.
+
+    A value outside the model's bounds is an error, not a warning: the bounds are the values
+    the researcher admits, so such a file is for another version of the model or mistyped.
+    """
+    known = {p.id: p for p in model.parameters}
+    for key in numbers.values:
+        if key not in known:
+            raise ParameterError(
+                f"{numbers.where(key)}: '{key}' is not a parameter of model '{model.name}'"
+                f"{suggestion(key, known)}"
+            )
+    missing = [pid for pid in model.estimated_ids if pid not in numbers.values]
+    if missing:
+        more = f" and {len(missing) - 1} more" if len(missing) > 1 else ""
+        raise ParameterError(
+            f"{numbers.source}: no value for the estimated parameter '{missing[0]}'{more} of "
+            f"model '{model.name}'; add them (`mmm params` lists every id)"
+        )
+    for key, value in numbers.values.items():
+        info = known[key]
+        if info.estimate and not info.lower <= value <= info.upper:
+            raise ParameterError(
+                f"{numbers.where(key)}: '{key}' = {value:g} lies outside its bounds "
+                f"[{info.lower:g}, {info.upper:g}] in the model; correct the value, or widen "
+                "the bounds in the model"
+            )
+    return model.parameter_vector(numbers.values)
+
+
+def check_ids(numbers: NumberFile, allowed: Collection[str], what: str) -> None:
+    """Every id of the file is one of `allowed` (`what` names them, e.g. 'a state')."""
+    for key in numbers.values:
+        if key not in allowed:
+            raise ParameterError(
+                f"{numbers.where(key)}: '{key}' is not {what} of the model"
+                f"{suggestion(key, allowed)}"
+            )
+
+
+def check_positive(numbers: NumberFile, what: str) -> None:
+    for key, value in numbers.values.items():
+        if value <= 0:
+            raise ParameterError(
+                f"{numbers.where(key)}: {what} of '{key}' must be positive, not {value:g}"
+            )
+
+
+# --- tables ----------------------------------------------------------------------------------
+
+
 def write_yaml(path: str | Path, data: dict[str, Any], header: str = "") -> None:
+    """A YAML output with `header` as comment lines, written atomically."""
     text = yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
     comment = "".join(f"# {line}\n" for line in header.splitlines())
-    Path(path).write_text(comment + text, encoding="utf-8")
+    write_text_atomically(path, comment + text)
 
 
-def read_table(path: str | Path) -> pd.DataFrame:
-    """A CSV (or Parquet) table; unreadable files raise InputUnreadableError."""
+def read_table(path: str | Path, what: str = "a table") -> pd.DataFrame:
+    """A CSV (or Parquet) table; unreadable files raise InputUnreadableError saying `what`."""
+    return read_frame(path, what, pd.read_csv)
+
+
+def read_frame(
+    path: str | Path, what: str, read_csv: Callable[[Path], pd.DataFrame]
+) -> pd.DataFrame:
+    """A table by `read_csv`, or Parquet for a `.parquet` file; InputUnreadableError saying
+    that the file was expected to be `what` when it cannot be read."""
     source = str(path)
     file = Path(path)
+    parquet = file.suffix.lower() == ".parquet"
+    expected = f"expected {what} as {'Parquet' if parquet else 'CSV with a header row'}"
     if not file.is_file():
         raise InputUnreadableError(f"{source}: no such file")
     try:
-        if file.suffix.lower() == ".parquet":
-            return pd.read_parquet(file)
-        return pd.read_csv(file)
-    except (
-        pd.errors.ParserError,
-        pd.errors.EmptyDataError,
-        UnicodeDecodeError,
-        ValueError,
-    ) as error:
+        return pd.read_parquet(file) if parquet else read_csv(file)
+    except pd.errors.EmptyDataError:
+        raise InputUnreadableError(f"{source}: the file is empty; {expected}") from None
+    except UnicodeDecodeError as error:
+        raise InputUnreadableError(
+            f"{source}: not UTF-8 text (byte {error.start}); {expected}"
+        ) from None
+    except (pd.errors.ParserError, ValueError, OSError) as error:
         first = str(error).splitlines()[0] if str(error) else type(error).__name__
-        raise InputUnreadableError(f"{source}: not a readable table ({first})") from None
-    except OSError as error:
-        raise InputUnreadableError(f"{source}: cannot be read ({error})") from None
+        raise InputUnreadableError(f"{source}: not readable ({first}); {expected}") from None
 
 
-def step_rows(table: pd.DataFrame, n_steps: int, source: str) -> dict[int, dict[str, float]]:
+def _numeric(values: pd.DataFrame, source: str, lines: Sequence[int]) -> pd.DataFrame:
+    """The cells as numbers; text that is not one, or a number that is not finite, is located.
+
+    Empty cells stay NaN; `true`/`false` (any case) are 1 and 0.
+    """
+    text = values.map(
+        lambda v: {"true": 1.0, "false": 0.0}.get(v.strip().lower(), v) if isinstance(v, str) else v
+    )
+    numeric: pd.DataFrame = text.apply(pd.to_numeric, errors="coerce").astype("float64")
+    bad = (numeric.isna() & values.notna()) | np.isinf(numeric)
+    if bad.to_numpy().any():
+        row, column = np.argwhere(bad.to_numpy())[0]
+        raise DataError(
+            f"{source}:{lines[row]}: column '{values.columns[column]}' holds "
+            f"{describe(values.iat[row, column])}, not a finite number"
+        )
+    return numeric
+
+
+def _row_lines(table: pd.DataFrame) -> list[int]:
+    """The line of each row in a CSV file read whole: the header is line 1."""
+    return [int(i) + 2 for i in range(len(table))]
+
+
+def step_rows(
+    table: pd.DataFrame,
+    n_steps: int,
+    source: str,
+    columns: Collection[str] | None = None,
+) -> dict[int, dict[str, float]]:
     """Per-step values from a table: row i is step i+1, or a `step` column (1-based) says which.
 
-    Empty cells impose nothing; a row with no value is no reset.
+    Empty cells impose nothing; a row with no value is no reset. `columns`, when given, are
+    the only value columns allowed.
     """
+    lines = _row_lines(table)
+    values = table.drop(columns=["step"]) if "step" in table.columns else table
+    for name in values.columns:
+        if columns is not None and str(name) not in columns:
+            raise DataError(
+                f"{source}:1: column '{name}' is not a state of the model"
+                f"{suggestion(str(name), columns)}"
+            )
     if "step" in table.columns:
-        steps = pd.to_numeric(table["step"], errors="coerce")
-        if steps.isna().any() or not (steps == steps.round()).all():
-            raise DataError(f"{source}: the 'step' column must hold whole step numbers")
+        steps = _numeric(table[["step"]], source, lines)["step"]
+        for row, step in enumerate(steps):
+            if not (step == round(step) and 1 <= step <= n_steps):
+                raise DataError(
+                    f"{source}:{lines[row]}: step {describe(table['step'].iat[row])} is not "
+                    f"a whole step number in 1..{n_steps}"
+                )
         indices = steps.astype(int).to_numpy() - 1
-        values = table.drop(columns=["step"])
     else:
         if len(table) != n_steps:
             raise DataError(
@@ -112,18 +277,41 @@ def step_rows(table: pd.DataFrame, n_steps: int, source: str) -> dict[int, dict[
                 "only some steps"
             )
         indices = np.arange(len(table))
-        values = table
-    numeric = values.apply(pd.to_numeric, errors="coerce")
-    bad = numeric.isna() & values.notna()
-    if bad.to_numpy().any():
-        row, column = np.argwhere(bad.to_numpy())[0]
-        raise DataError(
-            f"{source}:{row + 2}: column '{values.columns[column]}' holds a non-number "
-            f"{values.iat[row, column]!r}"
-        )
+    numeric = _numeric(values, source, lines)
     result: dict[int, dict[str, float]] = {}
     for index, (_, row_values) in zip(indices, numeric.iterrows(), strict=True):
         present = {str(k): float(v) for k, v in row_values.items() if not pd.isna(v)}
         if present:
             result[int(index)] = present
     return result
+
+
+def check_inputs(
+    model: CompiledModel, table: pd.DataFrame, source: str, lines: Sequence[int] | None = None
+) -> None:
+    """The inputs table fits the model: a column per input it reads, finite numbers in it.
+
+    `lines` are the file lines of the rows (default: the rows of a whole CSV file). Only
+    keep_last inputs may have empty cells (perceptual access holds the last captured value).
+    """
+    lines = _row_lines(table) if lines is None else lines
+    if table.empty:
+        raise DataError(f"{source}: the table has no rows; give one row per step")
+    table_inputs = model.inputs
+    for column, input_id in enumerate(table_inputs.ids):
+        short = input_id.partition(".")[2]
+        name = input_id if input_id in table.columns else short
+        if name not in table.columns:
+            if table_inputs.read[column]:
+                raise DataError(
+                    f"{source}:1: no column '{input_id}' (or '{short}'), an input model "
+                    f"'{model.name}' reads; add the column"
+                )
+            continue
+        numeric = _numeric(table[[name]], source, lines)[name]
+        if not table_inputs.keep_last[column] and numeric.isna().any():
+            row = int(np.flatnonzero(numeric.isna().to_numpy())[0])
+            raise DataError(
+                f"{source}:{lines[row]}: column '{name}' is empty; only inputs with "
+                "access: keep_last may have gaps"
+            )

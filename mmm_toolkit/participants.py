@@ -455,9 +455,24 @@ def draw_ground_truth(
             quantiles = _set_thresholds(model, theta, result.intention_values[k], rule, rng)
             report = DrawReport(first + k + 1, float(outside[k]), float(spread[k]), quantiles)
             return GroundTruth(model, theta, normalization, initial), report
+    # A fixed value that is not finite makes every run NaN: name it, not the draw rule.
+    not_finite = [
+        f"'{p.id}' = {v}"
+        for p, v in zip(model.parameters, model.nominal, strict=True)
+        if not (p.estimate or np.isfinite(v))
+    ] + [
+        f"the initial value of '{s}' = {v}"
+        for s, v in zip(model.slots, model.initial_x, strict=True)
+        if not np.isfinite(v)
+    ]
+    reason = (
+        f"{not_finite[0]} is not a finite number; correct it in the model"
+        if not_finite
+        else "loosen the draw rule or narrow the bounds"
+    )
     raise ParameterError(
         f"no parameter draw of model '{model.name}' passed the screen in {rule.max_tries} "
-        "tries; loosen the draw rule or narrow the bounds"
+        f"tries; {reason}"
     )
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -71,18 +72,22 @@ variables:
     concept: wants to stop
     range: [-1, 1]
     measured: true
+    question: {text: item 1}
   goal.skip:
     concept: wants to skip
     range: [-1, 1]
     measured: true
+    question: {text: item 2}
   goal.help:
     concept: wants help
     range: [-1, 1]
     measured: true
+    question: {text: item 3}
   emotion.strain:
     concept: strained
     range: [-1, 1]
     measured: true
+    question: {text: item 4}
   constant.c:
     concept: a trait
     value: 1
@@ -333,6 +338,18 @@ def test_an_impossible_screen_fails_clearly(model: CompiledModel) -> None:
     rule = DrawRule(min_std=10.0, batch=8, max_tries=16)
     with pytest.raises(ParameterError, match="16 tries"):
         draw_ground_truth(model, TOY_PROTOCOL, ToyEnvironment(), 1, rule)
+
+
+def test_a_fixed_value_that_is_nan_is_named(model: CompiledModel) -> None:
+    # Validation rejects NaN in a model file; a model built otherwise can still carry one.
+    fixed = next(i for i, p in enumerate(model.parameters) if not p.estimate)
+    nominal = model.nominal.copy()
+    nominal[fixed] = math.nan
+    broken = replace(model, nominal=nominal)
+    rule = DrawRule(batch=8, max_tries=8)
+    name = re.escape(f"'{model.parameters[fixed].id}' = nan is not a finite number")
+    with pytest.raises(ParameterError, match=name):
+        draw_ground_truth(broken, TOY_PROTOCOL, ToyEnvironment(), 1, rule)
 
 
 # --- playing sessions --------------------------------------------------------------------------

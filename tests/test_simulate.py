@@ -26,6 +26,7 @@ from mmm_toolkit.simulate import (
     teacher_forced,
 )
 
+ASK = {"text": "how much?"}
 TOY: dict[str, Any] = {
     "mmm": 1,
     "model": {"name": "toy"},
@@ -35,9 +36,9 @@ TOY: dict[str, Any] = {
         "rpk.load": {"concept": "load"},
         "pk.load": {"concept": "perceived load"},
         "bias.load": {"concept": "bias on load"},
-        "belief.load": {"concept": "load is high", "measured": True},
-        "goal.rest": {"concept": "wants rest", "measured": True, "initial": 0.2},
-        "emotion.tired": {"concept": "tired", "measured": True, "initial": -0.1},
+        "belief.load": {"concept": "load is high", "measured": True, "question": ASK},
+        "goal.rest": {"concept": "wants rest", "measured": True, "initial": 0.2, "question": ASK},
+        "emotion.tired": {"concept": "tired", "measured": True, "initial": -0.1, "question": ASK},
         "constant.stamina": {"concept": "stamina", "value": 1},
         "intention.rest": {"concept": "intends to rest"},
         "intention.push": {"concept": "intends to push on"},

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mmm_toolkit import __version__
-from mmm_toolkit.errors import ContextError, DataError
+from mmm_toolkit.errors import ContextError, DataError, OutputError
 
 if TYPE_CHECKING:
     from mmm_toolkit.compile.model import CompiledModel
@@ -227,9 +227,9 @@ def _write_cohort(
     header = f"A simulated cohort (mmm simulate-cohort, seed {args.seed})."
     try:
         args.output.mkdir(parents=True, exist_ok=True)
-        write_yaml(path, document, header=header)
     except OSError as error:
-        raise DataError(f"{path}: cannot write: {error}") from error
+        raise OutputError(f"{args.output}: cannot be made ({error.strerror or error})") from None
+    write_yaml(path, document, header=header)
 
 
 def _print_summary(output: Path, participants: list[SimulatedParticipant], seconds: float) -> None:

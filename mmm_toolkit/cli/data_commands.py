@@ -78,6 +78,7 @@ def run_import_study(args: argparse.Namespace) -> int:
     """Import the workbooks, write the tidy file and its normalization, print a summary."""
     from mmm_toolkit.contexts.chess.study_import import import_study, study_normalization
     from mmm_toolkit.data.sessions import DATA_POINT_KINDS, SUFFIXES, write_sessions
+    from mmm_toolkit.output import write_text_atomically
 
     output: Path = args.output
     if output.suffix.lower() not in SUFFIXES:
@@ -86,10 +87,7 @@ def run_import_study(args: argparse.Namespace) -> int:
     write_sessions(df, output)
     norm = normalization_path(output)
     text = _normalization_yaml(study_normalization(df), args.participant, args.directory)
-    try:
-        norm.write_text(text, encoding="utf-8")
-    except OSError as error:
-        raise DataError(f"{norm}: cannot write: {error}") from error
+    write_text_atomically(norm, text)
     kinds = df["kind"]
     print(
         f"{args.participant}: {df['session'].nunique()} sessions, "

@@ -8,11 +8,10 @@ import re
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING
 
-from mmm_toolkit.errors import InputUnreadableError, Location, OutputError, Problem, Severity
-from mmm_toolkit.spec.loader import load_document
+from mmm_toolkit.errors import InputUnreadableError, Location, Problem, Severity
+from mmm_toolkit.spec.loader import MODEL_FILE, load_document
 from mmm_toolkit.spec.model import ModelSpec
 from mmm_toolkit.spec.parameters import Group, ParameterInfo, parameter_table
 from mmm_toolkit.validate import ValidationReport, validate_document
@@ -130,7 +129,7 @@ def unreadable_problem(source: str, error: InputUnreadableError) -> Problem:
 
 def validate_file(file: str, variants: Sequence[str]) -> ValidationReport:
     """As api.validate_file, without importing the compiler: these commands never compile."""
-    return validate_document(load_document(file), variants)
+    return validate_document(load_document(file, MODEL_FILE), variants)
 
 
 def validate_one(file: str, variants: Sequence[str]) -> FileResult:
@@ -317,20 +316,13 @@ def _register_schema(subparsers: Subparsers) -> None:
     parser.set_defaults(func=_schema)
 
 
-def write_text(path: str | Path, text: str) -> None:
-    """Write a text file, turning an unwritable path into OutputError."""
-    try:
-        Path(path).write_text(text, encoding="utf-8")
-    except OSError as error:
-        raise OutputError(f"{path}: cannot be written ({error.strerror or error})") from None
-
-
 def _schema(args: argparse.Namespace) -> int:
+    from mmm_toolkit.output import write_text_atomically
     from mmm_toolkit.spec.json_schema import schema_text
 
     text = schema_text()
     if args.output:
-        write_text(args.output, text)
+        write_text_atomically(args.output, text)
     else:
         sys.stdout.write(text)
     return 0

@@ -12,6 +12,8 @@ from mmm_toolkit.errors import DataError
 if TYPE_CHECKING:
     import pandas as pd
 
+    from mmm_toolkit.compile.model import CompiledModel, FloatArray
+
 # The library (numpy, pandas, numba) is imported in the handler: every `mmm` call builds the
 # whole parser, and start-up should stay fast for the commands that never simulate.
 
@@ -47,67 +49,96 @@ def run_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
     from mmm_toolkit.api import load_model
-    from mmm_toolkit.files import read_mapping_file, read_parameter_file, read_table, step_rows
-    from mmm_toolkit.simulate import (
-        input_matrix,
-        participant_maxima,
-        reset_array,
-        simulate,
-        state_vector,
+    from mmm_toolkit.files import (
+        check_inputs,
+        parameter_theta,
+        read_parameters,
+        read_table,
+        step_rows,
     )
+    from mmm_toolkit.output import write_atomically
+    from mmm_toolkit.simulate import input_matrix, reset_array, simulate
 
     loaded = load_model(args.file, args.variant)
     model = loaded.compile()
-    theta = model.parameter_vector(read_parameter_file(args.params))
-    table = read_table(args.inputs)
+    theta = parameter_theta(model, read_parameters(args.params))
+    table = read_table(args.inputs, "an inputs table")
+    lines = None
     if args.session is not None:
-        table = session_points(table, args.session, args.inputs)
+        table, lines = session_points(table, args.session, args.inputs)
+    check_inputs(model, table, args.inputs, lines)
     inputs = input_matrix(model, table)
-    normalization = (
-        read_mapping_file(args.normalization, "a normalization", ("normalization",))
-        if args.normalization
-        else participant_maxima(model, inputs)
+    resets = (
+        step_rows(
+            read_table(args.resets, "a resets table"), len(inputs), args.resets, model.state_ids
+        )
+        if args.resets
+        else {}
     )
-    section = ("initial_states", args.session) if args.session is not None else ()
-    initial = state_vector(
-        model,
-        read_mapping_file(args.initial_state, "an initial state", section)
-        if args.initial_state
-        else None,
-    )
-    resets = step_rows(read_table(args.resets), len(inputs), args.resets) if args.resets else {}
     reset_values, reset_mask = reset_array(model, resets, len(inputs))
     result = simulate(
         model,
         theta,
         inputs,
-        initial=initial,
+        initial=_initial_state(args, model),
         reset_values=reset_values,
         reset_mask=reset_mask,
-        normalization=normalization,
+        normalization=_normalization(args, model, inputs),
     )
     frame = result.frame()
     for column, input_id in enumerate(model.inputs.ids):
         frame.insert(1 + column, input_id, inputs[:, column])
     output = Path(args.output)
-    frame.to_csv(output, index=False, float_format="%.17g")
+    write_atomically(
+        output, lambda temporary: frame.to_csv(temporary, index=False, float_format="%.17g")
+    )
     _write_meta(args, output, result.normalization, len(frame), int(np.count_nonzero(reset_mask)))
     print(f"{output}: {len(frame)} steps, {len(frame.columns) - 1} variables")
     return 0
 
 
-def session_points(table: pd.DataFrame, session: int, source: str) -> pd.DataFrame:
-    """The data points of one session of a tidy session table."""
-    from mmm_toolkit.data.sessions import data_points
+def _initial_state(args: argparse.Namespace, model: CompiledModel) -> FloatArray:
+    from mmm_toolkit.files import check_ids, read_numbers
+    from mmm_toolkit.simulate import state_vector
+
+    if not args.initial_state:
+        return state_vector(model, None)
+    section = ("initial_states", args.session) if args.session is not None else ()
+    numbers = read_numbers(args.initial_state, "an initial state", section)
+    check_ids(numbers, model.state_ids, "a state")
+    return state_vector(model, numbers.values)
+
+
+def _normalization(
+    args: argparse.Namespace, model: CompiledModel, inputs: FloatArray
+) -> dict[str, float]:
+    from mmm_toolkit.files import check_ids, check_positive, read_numbers
+    from mmm_toolkit.simulate import participant_maxima
+
+    if not args.normalization:
+        return participant_maxima(model, inputs)
+    numbers = read_numbers(args.normalization, "a normalization", ("normalization",))
+    inputs_ids = set(model.inputs.ids) | {i.partition(".")[2] for i in model.inputs.ids}
+    check_ids(numbers, inputs_ids, "an input")
+    check_positive(numbers, "the divisor")
+    return numbers.values
+
+
+def session_points(
+    table: pd.DataFrame, session: int, source: str
+) -> tuple[pd.DataFrame, list[int]]:
+    """The data points of one session of a tidy session table, and their lines in the file."""
+    from mmm_toolkit.data.sessions import DATA_POINT_KINDS
 
     if "session" not in table.columns:
         raise DataError(f"{source}: --session needs a 'session' column (the tidy format)")
     rows = table[table["session"] == session]
-    points = data_points(rows) if "kind" in rows.columns else rows
+    # Help and quit rows are records, not data points (see data.sessions.data_points).
+    points = rows[rows["kind"].isin(DATA_POINT_KINDS)] if "kind" in rows.columns else rows
     if points.empty:
         known = ", ".join(str(s) for s in sorted(table["session"].unique()))
         raise DataError(f"{source}: no data points of session {session} (sessions: {known})")
-    return points
+    return points.reset_index(drop=True), [int(i) + 2 for i in points.index]
 
 
 def _write_meta(

@@ -52,6 +52,8 @@ from mmm_toolkit.errors import (
     Severity,
     describe,
 )
+from mmm_toolkit.files import read_frame
+from mmm_toolkit.output import write_atomically
 
 REQUIRED_COLUMNS = ("participant", "session", "index", "puzzle", "kind", "time")
 OPTIONAL_COLUMNS = ("label",)
@@ -187,21 +189,14 @@ def read_sessions(path: str | Path) -> pd.DataFrame:
     path = Path(path)
     if _suffix(path) not in SUFFIXES:
         raise InputUnreadableError(f"{path}: unknown data file type (use .csv or .parquet)")
-    if not path.is_file():
-        raise InputUnreadableError(f"{path}: no such file")
-    try:
-        if _suffix(path) == ".csv":
-            # Text columns stay text (participant "007" must not become 7); only empty cells
-            # are missing, so that a participant called "NA" survives.
-            return pd.read_csv(
-                path,
-                dtype={name: str for name in TEXT_COLUMNS},
-                keep_default_na=False,
-                na_values=[""],
-            )
-        return pd.read_parquet(path)
-    except (OSError, ValueError) as error:  # pandas and pyarrow parse errors are ValueErrors
-        raise InputUnreadableError(f"{path}: cannot read: {error}") from error
+
+    # Text columns stay text (participant "007" must not become 7); only empty cells are
+    # missing, so that a participant called "NA" survives.
+    def read_csv(file: Path) -> pd.DataFrame:
+        text = {name: str for name in TEXT_COLUMNS}
+        return pd.read_csv(file, dtype=text, keep_default_na=False, na_values=[""])
+
+    return read_frame(path, "a tidy session table", read_csv)
 
 
 def write_sessions(df: pd.DataFrame, path: str | Path) -> None:
@@ -209,13 +204,10 @@ def write_sessions(df: pd.DataFrame, path: str | Path) -> None:
     path = Path(path)
     if _suffix(path) not in SUFFIXES:
         raise DataError(f"{path}: unknown data file type (use .csv or .parquet)")
-    try:
-        if _suffix(path) == ".csv":
-            df.to_csv(path, index=False)
-        else:
-            df.to_parquet(path, index=False)
-    except OSError as error:
-        raise DataError(f"{path}: cannot write: {error}") from error
+    if _suffix(path) == ".csv":
+        write_atomically(path, lambda temporary: df.to_csv(temporary, index=False))
+    else:
+        write_atomically(path, lambda temporary: df.to_parquet(temporary, index=False))
 
 
 def load_sessions(path: str | Path, scale: Scale = DEFAULT_SCALE) -> pd.DataFrame:
@@ -305,23 +297,50 @@ def _check_columns(df: pd.DataFrame, source: str) -> list[Problem]:
 
 
 def _check_not_a_number(df: pd.DataFrame, source: str) -> list[Problem]:
-    """Text in numeric columns (a CSV cell like 'abc' or '5,0')."""
+    """Text in numeric columns (a CSV cell like 'abc' or '5,0'), and infinite numbers."""
     problems = []
     for name in map(str, df.columns):
         if name in TEXT_COLUMNS or column_role(name) == "unknown":
             continue
-        bad = df[name].notna() & _as_float(df[name]).isna()
+        values = _as_float(df[name])
+        bad = df[name].notna() & values.isna()
         problems += [
             _error(
                 source,
                 _line(i),
                 "data.not-a-number",
-                f"column '{name}': {df[name].iloc[i]!r} is not a number",
+                f"column '{name}': {describe(df[name].iloc[i])} is not a number",
                 "write a number (decimal point '.'), or leave the cell empty if unknown",
             )
             for i in _positions(bad)
         ]
+        problems += [
+            _error(
+                source,
+                _line(i),
+                "data.not-finite",
+                f"column '{name}': {describe(df[name].iloc[i])} is not a finite number",
+                "write a finite number, or leave the cell empty if unknown",
+            )
+            for i in _positions(np.isinf(values))
+        ]
     return problems
+
+
+def _check_times(df: pd.DataFrame, source: str) -> list[Problem]:
+    """Time counts from the session start, so it is never negative."""
+    if "time" not in df.columns:
+        return []
+    return [
+        _error(
+            source,
+            _line(i),
+            "data.negative-time",
+            f"column 'time': {describe(df['time'].iloc[i])} is before the session start",
+            "write the time in seconds since the session start (0 or more)",
+        )
+        for i in _positions(_as_float(df["time"]) < 0)
+    ]
 
 
 def _check_missing(df: pd.DataFrame, source: str) -> list[Problem]:
@@ -359,13 +378,13 @@ def _check_integers(df: pd.DataFrame, source: str) -> list[Problem]:
         if name not in df.columns:
             continue
         values = _as_float(df[name])
-        bad = values.notna() & ((values % 1 != 0) | (values < 0))
+        bad = np.isfinite(values) & ((values % 1 != 0) | (values < 0))
         problems += [
             _error(
                 source,
                 _line(i),
                 "data.not-an-integer",
-                f"column '{name}': {df[name].iloc[i]!r} is not a whole number >= 0",
+                f"column '{name}': {describe(df[name].iloc[i])} is not a whole number >= 0",
                 f"write '{name}' as a counter 0, 1, 2, ...",
             )
             for i in _positions(bad)
@@ -382,7 +401,7 @@ def _check_kinds(df: pd.DataFrame, source: str) -> list[Problem]:
             source,
             _line(i),
             "data.kind",
-            f"column 'kind': unknown kind {df['kind'].iloc[i]!r}",
+            f"column 'kind': unknown kind {describe(df['kind'].iloc[i])}",
             "use one of " + ", ".join(KINDS),
         )
         for i in _positions(bad)
@@ -494,7 +513,7 @@ def _order_problems(
     previous = -math.inf
     for position in positions:
         value = values[position]
-        if math.isnan(value):
+        if not math.isfinite(value):  # reported by _check_missing or _check_not_a_number
             continue
         if value < previous or (strict and value == previous):
             relation = "not after" if strict else "before"
@@ -539,6 +558,7 @@ _CHECKS: tuple[Check, ...] = (
     _check_not_a_number,
     _check_missing,
     _check_integers,
+    _check_times,
     _check_kinds,
     _check_actions,
     _check_order,

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-import sys
 from typing import Any
 
 import yaml
@@ -15,7 +15,7 @@ from mmm_toolkit.errors import InputUnreadableError, Location
 NodePath = tuple[str | int, ...]
 
 #: What a model file is, for the messages of a file that is not one.
-MODEL_FILE = "a model file (a mapping of sections: mmm, model, variables, ...)"
+MODEL_FILE = "a model file (sections mmm, model, variables, ...)"
 
 #: Most nodes one file may expand to; aliases can repeat a subtree exponentially often.
 MAX_NODES = 200_000
@@ -119,11 +119,12 @@ def _reader_error(error: yaml.reader.ReaderError, text: str, source: str) -> Inp
     )
 
 
-def parse_document(text: str, source: str, expected: str = MODEL_FILE) -> Document:
+def parse_document(text: str, source: str, expected: str = "") -> Document:
     """Parse YAML text; raise InputUnreadableError when it is not a YAML mapping.
 
     `expected` names what the file should be, for the messages of an empty or list file.
     """
+    expecting = f"; expected {expected}" if expected else ""
     try:
         # The reader checks every character in its constructor, before any parsing.
         loader = yaml.SafeLoader(text)
@@ -132,7 +133,7 @@ def parse_document(text: str, source: str, expected: str = MODEL_FILE) -> Docume
     try:
         root = loader.get_single_node()
         if root is None:
-            raise InputUnreadableError(f"{source}: the file is empty; expected {expected}")
+            raise InputUnreadableError(f"{source}: the file is empty{expecting}")
         builder = _Builder(source, loader)
         data = builder.build(root, ())
     except yaml.MarkedYAMLError as error:
@@ -147,7 +148,7 @@ def parse_document(text: str, source: str, expected: str = MODEL_FILE) -> Docume
         loader.dispose()
     if not isinstance(data, dict):
         raise InputUnreadableError(
-            f"{source}: the top level is a {type(data).__name__}; expected {expected}"
+            f"{source}: the top level is a {type(data).__name__}, not a mapping{expecting}"
         )
     return Document(source, data, builder.locations, builder.duplicates)
 
@@ -173,6 +174,6 @@ def read_text(path: str | Path) -> str:
         ) from None
 
 
-def load_document(path: str | Path, expected: str = MODEL_FILE) -> Document:
+def load_document(path: str | Path, expected: str = "") -> Document:
     """Read and parse one YAML file; `expected` says what it should be (see parse_document)."""
     return parse_document(read_text(path), str(path), expected)

@@ -213,8 +213,7 @@ class _Overlay:
             elif (*path, key) not in self.removed:
                 self._problem(
                     (*where, key),
-                    f"variant '{self.name}' replaces {kind} '{key}', which the model does not "
-                    "have",
+                    f"variant '{self.name}' replaces {kind} '{key}', which the model does not have",
                     "use 'add' for a new element, or correct the id",
                 )
             # Else skipped: an earlier overlay removed the element, so there is none to replace.

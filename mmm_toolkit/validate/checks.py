@@ -5,16 +5,15 @@ Each check is a function from the context to problems; CHECKS lists them in repo
 
 from __future__ import annotations
 
-import difflib
 import math
 import re
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from itertools import pairwise
 
 import networkx as nx
 
-from mmm_toolkit.errors import Problem, Severity
+from mmm_toolkit.errors import Problem, Severity, suggestion
 from mmm_toolkit.graph import STATIC_KINDS, build_diagram
 from mmm_toolkit.spec.loader import Document, NodePath
 from mmm_toolkit.spec.model import (
@@ -71,8 +70,7 @@ class Context:
 
     def did_you_mean(self, variable_id: str) -> str:
         """' (did you mean ...?)' with the closest declared ids, or nothing."""
-        close = difflib.get_close_matches(variable_id, list(self.spec.variables), n=2, cutoff=0.8)
-        return f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
+        return suggestion(variable_id, self.spec.variables)
 
     def unknown(self, variable_id: str) -> bool:
         """Not declared, and not merely set aside by the schema stage (already reported)."""
@@ -94,22 +92,15 @@ def check_duplicate_keys(ctx: Context) -> Iterator[Problem]:
         )
 
 
-#: Collections keyed by `<target> <- <source>`, and what their elements are called.
-_LINK_KEYED: tuple[tuple[tuple[str, str], str], ...] = (
-    (("perception", "reasoning"), "reasoning term"),
-    (("cognition", "linkages"), "linkage"),
-)
-
-
 def check_link_spelling(ctx: Context) -> Iterator[Problem]:
     """One spelling per link: `a <- b` and `a  <-  b` are the same weight, written twice."""
-    sections = {
-        "reasoning": ctx.spec.perception.reasoning,
-        "linkages": ctx.spec.cognition.linkages,
-    }
-    for (module, section), what in _LINK_KEYED:
+    collections: tuple[tuple[str, str, Iterable[str], str], ...] = (
+        ("perception", "reasoning", ctx.spec.perception.reasoning, "reasoning term"),
+        ("cognition", "linkages", ctx.spec.cognition.linkages, "linkage"),
+    )
+    for module, section, keys, what in collections:
         first: dict[str, str] = {}
-        for key in sections[section]:
+        for key in keys:
             link = split_link(key)
             if link is None:
                 continue  # check_reasoning and check_linkages report the malformed key

@@ -145,8 +145,10 @@ def test_a_bad_protocol_file_is_located(tmp_path: Path, capsys: pytest.CaptureFi
     protocol.write_text("protocol: 1\nname: x\ngroup_size: 0\nmax_episodes: 3\nsessions: []\n")
     assert _run(tmp_path / "out", "--protocol", str(protocol)) == 1
     error = capsys.readouterr().err
+    # One line: the first problem, and how many more (sessions: at least one, on line 5).
+    assert error.count("\n") == 1
     assert f"{protocol}:3:1: error [protocol.schema] group_size" in error
-    assert f"{protocol}:5:" in error  # sessions: at least one
+    assert error.endswith(" (and 1 more)\n")
 
 
 def test_context_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -98,7 +98,8 @@ def test_unknown_parameter_id(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     _, args = _golden_files(tmp_path)
     (tmp_path / "p.yaml").write_text(yaml.safe_dump({"goal.quit_game <- nothing": 1.0}))
     assert main(args) == 1
-    assert "unknown parameter id" in capsys.readouterr().err
+    error = capsys.readouterr().err
+    assert f"{tmp_path / 'p.yaml'}:1:1: 'goal.quit_game <- nothing' is not a parameter" in error
 
 
 def test_missing_inputs_file_is_unreadable(

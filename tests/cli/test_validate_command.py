@@ -76,8 +76,8 @@ def test_all_files_are_reported_and_unreadable_exits_2(
         f"{broken}: 1 error, 1 warning",
         f"{binary}: error [unreadable] a binary file, not YAML text",
         f"{binary}: unreadable",
-        f"{listing}: error [unreadable] the top level is a list; expected a model file "
-        "(a mapping of sections: mmm, model, variables, ...)",
+        f"{listing}: error [unreadable] the top level is a list, not a mapping; expected a "
+        "model file (sections mmm, model, variables, ...)",
         f"{listing}: unreadable",
         f"{shipped_model}: valid",
     ]

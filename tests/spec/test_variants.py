@@ -51,6 +51,17 @@ variants:
     remove: [goal.g]
   drop_unknown:
     remove: [goal.nothing]
+  replace_unknown:
+    replace:
+      cognition:
+        linkages:
+          goal.g <- belief.x: 0.3
+  drop_and_replace:
+    remove: [goal.g <- emotion.e]
+    replace:
+      cognition:
+        linkages:
+          goal.g <- emotion.e: 0.3
 """
 
 
@@ -157,6 +168,28 @@ def test_replace_of_a_removed_element_is_skipped() -> None:
     assert spec is not None
     assert "emotion.e <- belief.x" not in spec.cognition.linkages
     assert problems == []
+
+
+def test_replace_of_an_element_the_model_never_had_is_an_error() -> None:
+    spec, problems = _apply(["replace_unknown"])
+    assert spec is None
+    [problem] = problems
+    assert problem.check == "variant"
+    assert "replaces linkage 'goal.g <- belief.x', which the model does not have" in problem.message
+    assert problem.location.line == line_of(TINY_MODEL + OVERLAYS, "goal.g <- belief.x: 0.3")
+
+
+def test_replace_of_an_element_the_same_variant_removed_is_skipped() -> None:
+    spec, problems = _apply(["drop_and_replace"])
+    assert problems == []
+    assert spec is not None and "goal.g <- emotion.e" not in spec.cognition.linkages
+
+
+def test_the_hint_for_a_variant_of_a_model_without_variants_names_none() -> None:
+    report = validate_document(parse_document(TINY_MODEL, "tiny.yaml"), ["v"])
+    [problem] = report.problems
+    assert problem.check == "unknown-variant"
+    assert problem.fix == "the model has no variants: drop the --variant option"
 
 
 def test_remove_of_an_unknown_element_is_an_error() -> None:

@@ -19,7 +19,7 @@ from pathlib import Path
 import chess
 import numpy as np
 
-from mmm_toolkit.errors import ContextError, InputUnreadableError
+from mmm_toolkit.errors import ContextError, InputUnreadableError, describe
 
 REQUIRED_COLUMNS = ("PuzzleId", "FEN", "Moves", "Rating")
 LICHESS_COLUMNS = (
@@ -103,11 +103,11 @@ def _fen_problem(fen: str) -> str | None:
     try:
         board = chess.Board(fen)
     except ValueError as error:
-        return f"FEN {fen!r} is invalid: {error}"
+        return f"FEN {describe(fen)} is invalid: {error}"
     status = board.status()
     if status != chess.STATUS_VALID:
         flags = ", ".join((flag.name or "").lower() for flag in chess.Status if flag in status)
-        return f"FEN {fen!r} is not a legal position ({flags})"
+        return f"FEN {describe(fen)} is not a legal position ({flags})"
     return None
 
 
@@ -125,7 +125,7 @@ def _moves_problem(fen: str, moves: Sequence[str]) -> str | None:
         try:
             move = chess.Move.from_uci(uci)
         except chess.InvalidMoveError:
-            return f"move {number} {uci!r} is not a UCI move"
+            return f"move {number} {describe(uci)} is not a UCI move"
         if not board.is_legal(move):
             return f"move {number} {uci!r} is illegal in position {board.fen()}"
         board.push(move)
@@ -175,7 +175,7 @@ def _row_to_puzzle(row: Mapping[str, str]) -> Puzzle | str:
     try:
         rating = int(row["Rating"])
     except ValueError:
-        return f"Rating {row['Rating']!r} is not an integer"
+        return f"Rating {describe(row['Rating'])} is not an integer"
     puzzle = Puzzle(
         id=puzzle_id,
         fen=row["FEN"],

@@ -50,7 +50,8 @@ from mmm_toolkit.data.sessions import (
     tidy_dtypes,
     validate_sessions,
 )
-from mmm_toolkit.errors import InputUnreadableError, Location, Problem, Severity
+from mmm_toolkit.errors import InputUnreadableError, Location, Problem, Severity, describe
+from mmm_toolkit.files import finite_number
 
 PUZZLE_LIST = "Puzzle list"
 PERFORMANCE = "Performance"
@@ -98,15 +99,16 @@ class _CellError(ValueError):
 
 def _number(value: object) -> float:
     # bool is an int subclass; True in a numeric column is a damaged cell, not 1.
-    if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
-        raise _CellError(f"expected a number, got {value!r}")
-    return float(value)
+    number = finite_number(value)
+    if number is None:
+        raise _CellError(f"expected a number, got {describe(value)}")
+    return number
 
 
 def _integer(value: object) -> float:
     number = _number(value)
     if not number.is_integer():
-        raise _CellError(f"expected a whole number, got {value!r}")
+        raise _CellError(f"expected a whole number, got {describe(value)}")
     return number
 
 
@@ -117,20 +119,20 @@ def _boolean(value: object) -> float:
         return float(value.strip().lower() == "true")
     if isinstance(value, int | float) and value in (0, 1):
         return float(value)
-    raise _CellError(f"expected True or False, got {value!r}")
+    raise _CellError(f"expected True or False, got {describe(value)}")
 
 
 def parse_wrong_attempts(value: object) -> list[int]:
     """The per-move list, e.g. ``"[0, 2]"`` -> [0, 2]; an empty item reads as 0 (§1.2)."""
     if not isinstance(value, str) or not value.strip().startswith("["):
-        raise _CellError(f"expected a list as text like '[0, 2]', got {value!r}")
+        raise _CellError(f"expected a list as text like '[0, 2]', got {describe(value)}")
     body = value.strip().removeprefix("[").removesuffix("]")
     if not body.strip():
         return []
     try:
         return [int(item) if item.strip() else 0 for item in body.split(",")]
     except ValueError:
-        raise _CellError(f"expected whole numbers in the list, got {value!r}") from None
+        raise _CellError(f"expected whole numbers in the list, got {describe(value)}") from None
 
 
 def _wrong_attempts_sum(value: object) -> float:
@@ -216,7 +218,10 @@ def _read_sheets(path: Path) -> dict[str, _Sheet]:
     try:
         workbook = openpyxl.load_workbook(path, read_only=True, data_only=True)
     except (OSError, zipfile.BadZipFile, KeyError, ValueError) as error:
-        raise InputUnreadableError(f"{path}: cannot read the workbook: {error}") from error
+        raise InputUnreadableError(
+            f"{path}: not readable ({error}); expected an Excel workbook (.xlsx) of the study "
+            "with a Performance sheet"
+        ) from None
     try:
         sheets = {}
         for worksheet in workbook.worksheets:
