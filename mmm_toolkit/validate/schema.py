@@ -125,7 +125,7 @@ def _message(error: ErrorDetails, path: NodePath) -> tuple[str, str]:
             "place in a model",
         )
     if kind == "union_tag_not_found":
-        return f"'{name}' needs a 'family'", "add family: affine | exponential | boolean"
+        return f"'{name}' needs a 'family'", "add 'family: affine' (or exponential, or boolean)"
     text = error["msg"][0].lower() + error["msg"][1:]
     return f"'{name}': {text} (got {describe(error.get('input'))})", "correct the value"
 
