@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 MODEL  := models/chess_nao.yaml
 OUT    ?= out
 
-.PHONY: demo test lint schema clean
+.PHONY: demo test lint schema mutation clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -38,6 +38,19 @@ lint: $(STAMP)
 
 test: lint
 	$(BIN)/pytest -q
+
+# Mutation testing of one module (kernels, simulate or checks; mutation/*.toml). cosmic-ray
+# edits the module in place and restores it after each mutant: do not edit meanwhile.
+MUTATE  ?= checks
+SESSION := $(OUT)/mutation-$(MUTATE).sqlite
+mutation: $(STAMP)
+	mkdir -p $(OUT)
+	rm -f $(SESSION)
+	$(BIN)/cosmic-ray init mutation/$(MUTATE).toml $(SESSION)
+	$(BIN)/cr-filter-operators $(SESSION) mutation/$(MUTATE).toml
+	PATH="$(BIN):$$PATH" OMP_NUM_THREADS=1 $(BIN)/cosmic-ray exec mutation/$(MUTATE).toml $(SESSION)
+	$(BIN)/cr-report $(SESSION) | tail -3
+	git diff --quiet -- mmm_toolkit || echo "WARNING: mmm_toolkit differs from git: restore it"
 
 schema: $(STAMP)
 	$(BIN)/mmm schema -o schemas/mmm-model.schema.json

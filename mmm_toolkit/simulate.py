@@ -59,6 +59,8 @@ def _as_number(value: object) -> object:
 
 def participant_maxima(model: CompiledModel, inputs: FloatArray) -> dict[str, float]:
     """The study's normalization: each normalized input's maximum over the data, 0 -> 1."""
+    if not model.inputs.normalize.any():  # also a model without inputs: nothing to reshape
+        return {}
     flat = np.asarray(inputs, dtype=np.float64).reshape(-1, len(model.inputs.ids))
     result = {}
     for column, input_id in enumerate(model.inputs.ids):

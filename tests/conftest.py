@@ -78,7 +78,28 @@ decision:
     action.g: intention.g
 """
 
+#: A parameter file of the tiny model: every estimated parameter, inside its bounds.
+TINY_PARAMETERS = """\
+"rpk.x <- input.x : slope": 1
+"rpk.x <- input.flag : if_true": 0.5
+"rpk.x <- input.flag : if_false": -0.5
+emotion.e <- belief.x [neg]: 0.1
+emotion.e <- belief.x [pos]: 0.2
+goal.g <- emotion.e: 0.1
+goal.g <- constant.c: 0.1
+"intention.g : threshold": 0.5
+"""
+
 WriteYaml = Callable[..., Path]
+
+
+def write_file(path: Path, content: str | bytes) -> Path:
+    """Write text (UTF-8) or bytes to `path` and return it."""
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content, encoding="utf-8")
+    return path
 
 
 @pytest.fixture
@@ -101,12 +122,7 @@ def write_yaml(tmp_path: Path) -> WriteYaml:
     """write_yaml(text, name="model.yaml") -> the path of a new file in tmp_path."""
 
     def write(text: str | bytes, name: str = "model.yaml") -> Path:
-        path = tmp_path / name
-        if isinstance(text, bytes):
-            path.write_bytes(text)
-        else:
-            path.write_text(text, encoding="utf-8")
-        return path
+        return write_file(tmp_path / name, text)
 
     return write
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import TINY_MODEL
+from conftest import TINY_MODEL, TINY_PARAMETERS
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.compile.model import CompiledModel
@@ -81,7 +81,7 @@ def _step(model: CompiledModel, u: float, **before: float) -> dict[str, float]:
         initial=state_vector(model, state),
         normalization={},
     )
-    return {k: float(v) for k, v in result.frame().iloc[0].items()}
+    return {str(k): float(v) for k, v in result.frame().iloc[0].items()}
 
 
 # --- scheduled weights: a value at a breakpoint takes the piece above -----------------------
@@ -106,6 +106,23 @@ def test_a_self_weight_by_variable_id_wins_over_the_kind(edges: CompiledModel) -
     after = _step(edges, 0.0, belief_b=0.0, emotion_e=1.0, emotion_f=1.0)
     assert after["emotion.e"] == 0.25  # emotion.e: 0.25, not emotion: 0.5
     assert after["emotion.f"] == 0.5  # no entry of its own: the kind's
+
+
+def test_a_self_weight_that_is_the_first_parameter_counts(tmp_path: Path) -> None:
+    # Parameter index 0 is a real index (-1 marks "no self weight"): no reasoning terms, so
+    # the self weight of goal.g comes first in the parameter table.
+    path = tmp_path / "first.yaml"
+    path.write_text(
+        "mmm: 1\nmodel: {name: first}\nvariables:\n"
+        "  goal.g: {concept: g, initial: 1}\n  constant.c: {concept: c, value: 1}\n"
+        "cognition:\n  iterations_per_step: 1\n  self_weights: {goal.g: 0.5}\n"
+        "  linkages: {goal.g <- constant.c: 0.25}\n",
+        encoding="utf-8",
+    )
+    model = load_model(path).compile()
+    assert model.parameter_ids[0] == "goal.g : self_weight"
+    result = simulate(model, model.nominal, np.zeros((1, 0)))
+    assert result.frame()["goal.g"].tolist() == [0.5 * 1 + 0.25 * 1]
 
 
 # --- intentions: strictly above (or below) the threshold --------------------------------------
@@ -195,8 +212,8 @@ def test_a_schema_problem_of_the_base_is_named_once_with_a_variant() -> None:
 
 
 def test_a_set_aside_state_leaves_no_knock_on_warning() -> None:
-    text = TINY_MODEL.replace("    range: [-1, 1]\n    measured: true\n    question: {text: how "
-                              "sure of x}\n", "    range: [-1, 1]\n    initial: .nan\n")  # fmt: skip
+    belief = "    range: [-1, 1]\n    measured: true\n    question: {text: how sure of x}\n"
+    text = TINY_MODEL.replace(belief, "    range: [-1, 1]\n    initial: .nan\n")
     assert [p.check for p in _problems(text)] == ["schema"]
 
 
@@ -225,18 +242,6 @@ def test_an_infinite_time_is_one_problem_not_also_an_order_problem() -> None:
 # --- parameter files: values at the bounds are inside ---------------------------------------
 
 
-PARAMETERS = """\
-"rpk.x <- input.x : slope": {slope}
-"rpk.x <- input.flag : if_true": 0.5
-"rpk.x <- input.flag : if_false": -0.5
-emotion.e <- belief.x [neg]: 0.1
-emotion.e <- belief.x [pos]: 0.2
-goal.g <- emotion.e: 0.1
-goal.g <- constant.c: 0.1
-"intention.g : threshold": {threshold}
-"""
-
-
 @pytest.mark.parametrize(
     ("slope", "threshold", "inside"),
     [(0, -2, True), (2, 2, True), (2.0001, 0, False), (1, -2.0001, False)],
@@ -248,7 +253,8 @@ def test_a_parameter_value_at_its_bound_is_inside(
     model_path.write_text(TINY_MODEL, encoding="utf-8")
     model = load_model(model_path).compile()
     path = tmp_path / "p.yaml"
-    path.write_text(PARAMETERS.format(slope=slope, threshold=threshold), encoding="utf-8")
+    text = TINY_PARAMETERS.replace('slope": 1', f'slope": {slope}')
+    path.write_text(text.replace('threshold": 0.5', f'threshold": {threshold}'), encoding="utf-8")
     if inside:
         theta = parameter_theta(model, read_parameters(path))
         assert theta[model.parameter_ids.index("intention.g : threshold")] == threshold

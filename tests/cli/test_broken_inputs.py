@@ -15,7 +15,7 @@ from pathlib import Path
 import openpyxl
 import pandas as pd
 import pytest
-from conftest import TINY_MODEL, line_of
+from conftest import TINY_MODEL, TINY_PARAMETERS, line_of, write_file
 
 from mmm_toolkit.cli.main import main
 
@@ -23,17 +23,7 @@ REPO = Path(__file__).resolve().parents[2]
 PROTOCOL = REPO / "mmm_toolkit" / "contexts" / "chess" / "data" / "training_protocol.yaml"
 PUZZLES = REPO / "mmm_toolkit" / "contexts" / "chess" / "data" / "puzzles.csv"
 
-#: Values for every estimated parameter of the tiny model, inside its bounds.
-PARAMETERS = """\
-"rpk.x <- input.x : slope": 1
-"rpk.x <- input.flag : if_true": 0.5
-"rpk.x <- input.flag : if_false": -0.5
-emotion.e <- belief.x [neg]: 0.1
-emotion.e <- belief.x [pos]: 0.2
-goal.g <- emotion.e: 0.1
-goal.g <- constant.c: 0.1
-"intention.g : threshold": 0.5
-"""
+PARAMETERS = TINY_PARAMETERS
 INPUTS = "input.x,input.flag\n1,0\n2,1\n3,0\n"
 TIDY = "participant,session,index,puzzle,kind,time,input.x\np,1,0,0,mid,1.5,1\np,1,1,0,end,3.0,2\n"
 HUGE = "9" * 100_000  # an integer of 100,000 digits
@@ -58,12 +48,7 @@ Build = Callable[[Path], Case]
 
 
 def _write(folder: Path, name: str, content: str | bytes) -> Path:
-    path = folder / name
-    if isinstance(content, bytes):
-        path.write_bytes(content)
-    else:
-        path.write_text(content, encoding="utf-8")
-    return path
+    return write_file(folder / name, content)
 
 
 def _edit(text: str, old: str, new: str) -> str:
