@@ -196,6 +196,21 @@ def play_puzzles(content: str | bytes) -> Build:
     return build
 
 
+def play_append(content: str | bytes, record: str = "", place: str = "") -> Build:
+    """`mmm chess play --append` to a damaged session CSV (or a damaged record beside it)."""
+
+    def build(folder: Path) -> Case:
+        path = _write(folder, "s.csv", content)
+        argv = ["chess", "play", "--participant", "p", "--session", "1", "--append", "-o"]
+        argv += [str(path), "--model", str(REPO / "models" / "chess_nao.yaml")]
+        if record:
+            broken = _write(folder, "s.csv.meta.yaml", record)
+            return Case(argv, str(broken))
+        return Case(argv, f"{path}:{place}" if place else str(path))
+
+    return build
+
+
 CORPUS: dict[str, Build] = {
     # --- model files, through every command that reads one ------------------------------
     "model-huge-integer": model(f"    goal: {HUGE}\n"),
@@ -316,6 +331,14 @@ CORPUS: dict[str, Build] = {
     "puzzles-huge-field": puzzles(f"PuzzleId,FEN,Moves,Rating\na,{'x' * 200_000},e2e4,1000\n"),
     "puzzles-no-header": puzzles("a,b,c\n"),
     "play-puzzles-binary": play_puzzles(b"\x00\x01"),
+    "play-append-damaged-row": play_append(
+        "participant,session,index,puzzle,time\np,1,zz,0,1\n", place="2"
+    ),
+    "play-append-infinite-time": play_append(
+        "participant,session,index,puzzle,time\np,1,0,0,inf\n", place="2"
+    ),
+    "play-append-not-utf8": play_append(b"participant\n\xff\xfe\n"),
+    "play-append-damaged-record": play_append("participant\n", record="runs: [unclosed\n"),
     # --- protocol files --------------------------------------------------------------------
     "protocol-huge-integer": protocol("group_size: 3\n", f"group_size: {HUGE}\n"),
     "protocol-overflowing-float": protocol("group_size: 3\n", "group_size: 1.0e+400\n"),

@@ -52,7 +52,7 @@ from mmm_toolkit.contexts.chess.study_import import (
     regular_mid_moves,
 )
 from mmm_toolkit.data.sessions import RAW_SUFFIX, REQUIRED_COLUMNS, Scale
-from mmm_toolkit.errors import DataError
+from mmm_toolkit.errors import DataError, InputUnreadableError
 from mmm_toolkit.protocol import Episode, RowKind, load_protocol
 from mmm_toolkit.protocol import Protocol as StudyProtocol
 from mmm_toolkit.spec.model import ModelSpec
@@ -762,13 +762,39 @@ def _as_int(value: object) -> int:
 
 
 def read_session_rows(path: Path, participant: str, session: int) -> list[dict[str, object]]:
-    """The rows of one participant's session in a CSV file written by this module."""
-    with path.open(encoding="utf-8", newline="") as handle:
-        return [
-            dict(row)
-            for row in csv.DictReader(handle)
-            if row["participant"] == participant and _as_int(row["session"]) == session
-        ]
+    """The rows of one participant's session in a CSV file written by this module.
+
+    A row of the participant without whole session, index and puzzle numbers and a finite time
+    is located (a file without these columns is left to the check of its columns).
+    """
+    expected = "expected a session CSV written by `mmm chess play`; write to a new file"
+    rows: list[dict[str, object]] = []
+    try:
+        with path.open(encoding="utf-8", newline="") as handle:
+            reader = csv.DictReader(handle)
+            for row in reader:
+                if row.get("participant") != participant:
+                    continue
+                numbers = _row_numbers(row)
+                if numbers is None:
+                    raise DataError(
+                        f"{path}:{reader.line_num}: no whole session, index and puzzle "
+                        f"numbers, or no finite time, in this row; {expected}"
+                    )
+                if numbers == session:
+                    rows.append(dict(row))
+    except (UnicodeDecodeError, csv.Error) as error:
+        raise InputUnreadableError(f"{path}: not readable ({error}); {expected}") from None
+    return rows
+
+
+def _row_numbers(row: dict[str, str]) -> int | None:
+    """The session of a row whose counters are whole and time finite, else None."""
+    try:
+        session, *_ = (_as_int(row[name]) for name in ("session", "index", "puzzle"))
+        return session if math.isfinite(float(row["time"])) else None
+    except (KeyError, TypeError, ValueError, OverflowError):
+        return None
 
 
 def planned_levels(episodes: Sequence[Episode]) -> dict[int, int]:
