@@ -196,6 +196,24 @@ def test_equal_values_at_the_edges_of_rules(
     assert _checks(TINY_MODEL.replace(old, new)) == expected
 
 
+@pytest.mark.parametrize(("initial", "outside"), [(-1, False), (-1.5, True), (1.5, True)])
+def test_an_initial_value_below_or_above_its_range(initial: float, outside: bool) -> None:
+    text = TINY_MODEL.replace("    range: [-1, 1]\n    measured: true\n    question: {text: how",
+                              f"    range: [-1, 1]\n    initial: {initial}\n    measured: true\n"
+                              "    question: {text: how", 1)  # fmt: skip
+    expected = [("initial-outside-range", Severity.ERROR)] if outside else []
+    assert _checks(text) == expected
+
+
+def test_an_input_recorded_only_is_not_reported_unused() -> None:
+    spare = "  input.spare:\n    concept: kept for the record\n"
+    text = TINY_MODEL.replace("  rpk.x:\n", spare + "    recorded_only: true\n  rpk.x:\n")
+    assert _checks(text) == []
+    assert _checks(TINY_MODEL.replace("  rpk.x:\n", spare + "  rpk.x:\n")) == [
+        ("unused-variable", Severity.WARNING)
+    ]
+
+
 def test_a_self_weight_of_exactly_one_in_bounds_warns() -> None:
     text = TINY_MODEL.replace("    goal: 0.9\n", "    goal: {bounds: [0, 1]}\n")
     assert _checks(text) == [("self-weight", Severity.WARNING)]
