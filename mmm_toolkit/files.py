@@ -218,15 +218,25 @@ def read_frame(
         raise InputUnreadableError(f"{source}: not readable ({first}); {expected}") from None
 
 
+def _numbers_of(column: pd.Series) -> pd.Series:
+    """A column as float64 (vectorized): `true`/`false` in any case are 1 and 0, other text
+    that is not a number NaN."""
+    if pd.api.types.is_bool_dtype(column) or pd.api.types.is_numeric_dtype(column):
+        return column.astype("float64")
+    text = column.astype("string").str.strip().str.lower()
+    flag = text.isin(["true", "false"]).fillna(False).astype(bool)
+    numbers = pd.to_numeric(
+        column.where(~flag, (text == "true").astype("float64")), errors="coerce"
+    )
+    return numbers.astype("float64")
+
+
 def _numeric(values: pd.DataFrame, source: str, lines: Sequence[int]) -> pd.DataFrame:
     """The cells as numbers; text that is not one, or a number that is not finite, is located.
 
     Empty cells stay NaN; `true`/`false` (any case) are 1 and 0.
     """
-    text = values.map(
-        lambda v: {"true": 1.0, "false": 0.0}.get(v.strip().lower(), v) if isinstance(v, str) else v
-    )
-    numeric: pd.DataFrame = text.apply(pd.to_numeric, errors="coerce").astype("float64")
+    numeric = pd.DataFrame({name: _numbers_of(values[name]) for name in values.columns})
     bad = (numeric.isna() & values.notna()) | np.isinf(numeric)
     if bad.to_numpy().any():
         row, column = np.argwhere(bad.to_numpy())[0]
