@@ -17,10 +17,10 @@ from conftest import TINY_MODEL, TINY_PARAMETERS
 from mmm_toolkit.api import load_model
 from mmm_toolkit.compile.model import CompiledModel
 from mmm_toolkit.data.sessions import Scale, validate_sessions
-from mmm_toolkit.errors import ParameterError, Problem, Severity
+from mmm_toolkit.errors import DataError, ParameterError, Problem, Severity
 from mmm_toolkit.files import parameter_theta, read_parameters
 from mmm_toolkit.participants import AnswerModel
-from mmm_toolkit.simulate import simulate, state_vector
+from mmm_toolkit.simulate import input_matrix, perceive, simulate, state_vector, teacher_forced
 from mmm_toolkit.spec.loader import parse_document
 from mmm_toolkit.validate import validate_document
 
@@ -125,6 +125,48 @@ def test_a_self_weight_that_is_the_first_parameter_counts(tmp_path: Path) -> Non
     assert result.frame()["goal.g"].tolist() == [0.5 * 1 + 0.25 * 1]
 
 
+# --- inputs: the first column is a column, text booleans, the horizon ----------------------
+
+HELD = """\
+mmm: 1
+model: {name: held}
+variables:
+  input.seen: {concept: captured now, type: boolean}
+  input.u: {concept: u, access: keep_last, captured_by: input.seen}
+  rpk.u: {concept: u}
+perception:
+  reasoning:
+    rpk.u <- input.u: {family: affine, slope: 1}
+"""
+
+
+@pytest.fixture(scope="module")
+def held(tmp_path_factory: pytest.TempPathFactory) -> CompiledModel:
+    path = tmp_path_factory.mktemp("held") / "held.yaml"
+    path.write_text(HELD, encoding="utf-8")
+    return load_model(path).compile()
+
+
+def test_a_capture_flag_in_the_first_column_holds_values(held: CompiledModel) -> None:
+    assert held.inputs.ids.index("input.seen") == 0  # index 0 is a flag, -1 is none
+    raw = input_matrix(held, [{"seen": 1, "u": 2.0}, {"seen": 0, "u": 9.0}, {"seen": 1, "u": 3.0}])
+    assert perceive(held, raw, {})[:, 1].tolist() == [2.0, 2.0, 3.0]
+
+
+def test_text_booleans_are_one_and_zero(held: CompiledModel) -> None:
+    rows = pd.DataFrame({"seen": ["true", " FALSE ", "True"], "u": [1.0, 2.0, 3.0]})
+    assert input_matrix(held, rows)[:, 0].tolist() == [1.0, 0.0, 1.0]
+
+
+def test_teacher_forcing_needs_more_points_than_the_horizon(held: CompiledModel) -> None:
+    inputs = np.array([[1.0, 1.0], [1.0, 2.0]])
+    measured = np.full((2, len(held.slots)), np.nan)
+    with pytest.raises(DataError, match="horizon 2 needs more than 2 data points"):
+        teacher_forced(held, held.nominal, inputs, measured, horizon=2, normalization={})
+    one = teacher_forced(held, held.nominal, inputs, measured, horizon=1, normalization={})
+    assert one.shape == (1, 1, 1, len(held.slots))
+
+
 # --- intentions: strictly above (or below) the threshold --------------------------------------
 
 
@@ -212,6 +254,20 @@ def test_an_input_recorded_only_is_not_reported_unused() -> None:
     assert _checks(TINY_MODEL.replace("  rpk.x:\n", spare + "  rpk.x:\n")) == [
         ("unused-variable", Severity.WARNING)
     ]
+
+
+@pytest.mark.parametrize(("low", "warns"), [(0, False), (-0.5, True)])
+def test_a_decay_that_can_be_zero_does_not_warn(low: float, warns: bool) -> None:
+    exponential = "      family: exponential\n      amplitude: 1\n"
+    text = TINY_MODEL.replace(
+        "      family: affine\n" + SLOPE, exponential + f"      decay: {{bounds: [{low}, 1]}}\n"
+    )
+    assert _checks(text) == ([("decay", Severity.WARNING)] if warns else [])
+
+
+def test_a_boolean_input_as_capture_flag_is_valid() -> None:
+    keep = "  input.x:\n    concept: an input\n    access: keep_last\n    captured_by: input.flag\n"
+    assert _checks(TINY_MODEL.replace("  input.x:\n    concept: an input\n", keep)) == []
 
 
 def test_a_self_weight_of_exactly_one_in_bounds_warns() -> None:
