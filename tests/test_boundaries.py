@@ -20,7 +20,14 @@ from mmm_toolkit.data.sessions import Scale, validate_sessions
 from mmm_toolkit.errors import DataError, ParameterError, Problem, Severity
 from mmm_toolkit.files import parameter_theta, read_parameters
 from mmm_toolkit.participants import AnswerModel
-from mmm_toolkit.simulate import input_matrix, perceive, simulate, state_vector, teacher_forced
+from mmm_toolkit.simulate import (
+    input_matrix,
+    perceive,
+    reset_array,
+    simulate,
+    state_vector,
+    teacher_forced,
+)
 from mmm_toolkit.spec.loader import parse_document
 from mmm_toolkit.validate import validate_document
 
@@ -165,6 +172,23 @@ def test_teacher_forcing_needs_more_points_than_the_horizon(held: CompiledModel)
         teacher_forced(held, held.nominal, inputs, measured, horizon=2, normalization={})
     one = teacher_forced(held, held.nominal, inputs, measured, horizon=1, normalization={})
     assert one.shape == (1, 1, 1, len(held.slots))
+
+
+def test_a_reset_after_the_last_step_is_refused(edges: CompiledModel) -> None:
+    values, mask = reset_array(edges, {1: {"belief.b": 0.5}}, 2)  # index 1: step 2 of 2
+    assert mask.tolist() == [False, True] and values[1, edges.slot("belief.b")] == 0.5
+    with pytest.raises(DataError, match=r"step 3, outside 1\.\.2"):
+        reset_array(edges, {2: {"belief.b": 0.5}}, 2)
+
+
+def test_reset_values_without_a_mask_reset_where_they_have_a_value(edges: CompiledModel) -> None:
+    values, mask = reset_array(edges, {0: {"belief.b": 0.5}}, 1)
+    given = simulate(edges, edges.nominal, np.zeros((1, 1)), reset_values=values, normalization={})
+    implied = simulate(
+        edges, edges.nominal, np.zeros((1, 1)), reset_values=values, reset_mask=mask,
+        normalization={},
+    )  # fmt: skip
+    assert given.frame()["emotion.e"].tolist() == implied.frame()["emotion.e"].tolist() == [1.5]
 
 
 # --- intentions: strictly above (or below) the threshold --------------------------------------
