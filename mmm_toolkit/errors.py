@@ -2,8 +2,27 @@
 
 from __future__ import annotations
 
+import difflib
+import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from enum import StrEnum
+
+#: A run of this many characters without a space is cut in messages (a huge id or cell).
+_LONGEST_WORD = 120
+_WORD = re.compile(rf"\S{{{_LONGEST_WORD + 1},}}")
+
+
+def shorten_words(text: str) -> str:
+    """`text` with every over-long run of non-space characters cut in its middle."""
+    half = _LONGEST_WORD // 2 - 2
+    return _WORD.sub(lambda m: f"{m[0][:half]}...{m[0][-half:]}", text)
+
+
+def suggestion(word: str, candidates: Iterable[str]) -> str:
+    """' (did you mean ...?)' with the closest of `candidates`, or nothing."""
+    close = difflib.get_close_matches(word, list(candidates), n=2, cutoff=0.8)
+    return f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
 
 
 class Severity(StrEnum):
@@ -40,7 +59,7 @@ class Problem:
 
     def as_text(self) -> str:
         text = f"{self.location}: {self.severity.value} [{self.check}] {self.message}"
-        return f"{text} (fix: {self.fix})" if self.fix else text
+        return shorten_words(f"{text} (fix: {self.fix})" if self.fix else text)
 
     def as_dict(self) -> dict[str, object]:
         return {
@@ -55,10 +74,39 @@ class Problem:
         }
 
 
+def describe(value: object, limit: int = 40) -> str:
+    """A value as a message shows it: its repr, cut to `limit` characters (a cell can be huge)."""
+    text = repr(value.item() if hasattr(value, "item") and callable(value.item) else value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def summary(problems: list[Problem]) -> str:
+    """One line for many problems: the first error, and how many more there are."""
+    errors = [p for p in problems if p.severity is Severity.ERROR] or problems
+    if not errors:
+        return "invalid input"
+    more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+    return errors[0].as_text() + more
+
+
 class MMMError(Exception):
     """Base class of every error the toolkit raises on purpose."""
 
     exit_code = 1
+
+    def one_line(self) -> str:
+        """The message as the command line prints it: a single line."""
+        lines = (line.strip() for line in str(self).splitlines())
+        return shorten_words("; ".join(line for line in lines if line))
+
+
+class ProblemsError(MMMError):
+    """An input with located problems; carries every one, and prints the first on one line."""
+
+    problems: list[Problem]
+
+    def one_line(self) -> str:
+        return summary(self.problems)
 
 
 class InputUnreadableError(MMMError):
@@ -67,15 +115,12 @@ class InputUnreadableError(MMMError):
     exit_code = 2
 
 
-class SpecError(MMMError):
+class SpecError(ProblemsError):
     """A model file with problems; carries every problem found."""
 
     def __init__(self, problems: list[Problem]) -> None:
         self.problems = problems
-        errors = [p for p in problems if p.severity is Severity.ERROR]
-        first = errors[0].as_text() if errors else "invalid model"
-        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
-        super().__init__(first + more)
+        super().__init__(summary(problems))
 
 
 class OutputError(MMMError):

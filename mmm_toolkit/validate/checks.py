@@ -5,16 +5,15 @@ Each check is a function from the context to problems; CHECKS lists them in repo
 
 from __future__ import annotations
 
-import difflib
 import math
 import re
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from itertools import pairwise
 
 import networkx as nx
 
-from mmm_toolkit.errors import Problem, Severity
+from mmm_toolkit.errors import Problem, Severity, suggestion
 from mmm_toolkit.graph import STATIC_KINDS, build_diagram
 from mmm_toolkit.spec.loader import Document, NodePath
 from mmm_toolkit.spec.model import (
@@ -30,7 +29,7 @@ from mmm_toolkit.spec.model import (
     VariableType,
 )
 from mmm_toolkit.spec.parameters import kind_of, parameter_table, piece_labels
-from mmm_toolkit.spec.variants import split_link
+from mmm_toolkit.spec.variants import LINK, split_link
 
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
@@ -71,8 +70,7 @@ class Context:
 
     def did_you_mean(self, variable_id: str) -> str:
         """' (did you mean ...?)' with the closest declared ids, or nothing."""
-        close = difflib.get_close_matches(variable_id, list(self.spec.variables), n=2, cutoff=0.8)
-        return f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
+        return suggestion(variable_id, self.spec.variables)
 
     def unknown(self, variable_id: str) -> bool:
         """Not declared, and not merely set aside by the schema stage (already reported)."""
@@ -91,6 +89,49 @@ def check_duplicate_keys(ctx: Context) -> Iterator[Problem]:
             f"'{path[-1]}' is given twice in the same mapping; the second one is ignored",
             "remove or rename one of them",
             path,
+        )
+
+
+def check_link_spelling(ctx: Context) -> Iterator[Problem]:
+    """One spelling per link: `a <- b` and `a  <-  b` are the same weight, written twice."""
+    collections: tuple[tuple[str, str, Iterable[str], str], ...] = (
+        ("perception", "reasoning", ctx.spec.perception.reasoning, "reasoning term"),
+        ("cognition", "linkages", ctx.spec.cognition.linkages, "linkage"),
+    )
+    for module, section, keys, what in collections:
+        first: dict[str, str] = {}
+        for key in keys:
+            link = split_link(key)
+            if link is None:
+                continue  # check_reasoning and check_linkages report the malformed key
+            canonical = f"{link[0]}{LINK}{link[1]}"
+            path = (module, section, key)
+            if canonical in first:
+                yield ctx.problem(
+                    "duplicate-id",
+                    path,
+                    f"the {what} '{key}' is '{first[canonical]}' again, written with other "
+                    "spacing: the same weight twice",
+                    f"remove one of the two '{canonical}'",
+                )
+                continue
+            first[canonical] = key
+            if key != canonical:
+                yield ctx.problem(
+                    "link-id",
+                    path,
+                    f"the {what} '{key}' is not written as its parameter id",
+                    f"write it '{canonical}' (one space either side of '<-')",
+                )
+
+
+def check_variables_declared(ctx: Context) -> Iterator[Problem]:
+    if not ctx.spec.variables:
+        yield ctx.problem(
+            "no-variables",
+            ("variables",),
+            "the model declares no variables",
+            "declare them under 'variables:', e.g. 'input.x: {concept: what x means}'",
         )
 
 
@@ -128,6 +169,13 @@ def check_kind_fields(ctx: Context) -> Iterator[Problem]:
                 f"'{variable_id}' is marked measured, but only beliefs, goals and emotions "
                 "are states that a questionnaire can measure",
                 "remove 'measured', or measure a belief, goal or emotion instead",
+            )
+        if variable.measured and variable.question is None and kind in STATE_KINDS:
+            yield ctx.problem(
+                "question-missing",
+                (*path, "measured"),
+                f"'{variable_id}' is measured but has no question to ask",
+                "add 'question: {text: \"How ...?\", scale: [0, 10]}' or remove 'measured'",
             )
         if variable.question is not None and not variable.measured:
             yield ctx.problem(
@@ -458,8 +506,6 @@ def _schedule(
                 f"the {side} breakpoints of '{key}' are not strictly increasing: {breakpoints}",
                 "sort them and remove repeated values: each piece must be a non-empty interval",
             )
-        if any(not math.isfinite(b) for b in breakpoints):
-            yield ctx.problem("breakpoints", where, f"'{key}' has a non-finite breakpoint", "")
         if labels is not None and len(labels) != len(breakpoints) + 1:
             yield ctx.problem(
                 "breakpoints",
@@ -689,6 +735,11 @@ def check_control(ctx: Context) -> Iterator[Problem]:
 def check_unused(ctx: Context) -> Iterator[Problem]:
     # A link set aside by the schema stage is already reported; its source is not unused.
     set_aside = {end for key in ctx.invalid_ids for end in split_link(key) or ()}
+    # Nor is the source of a link into a variable set aside (the link left the diagram).
+    links = [*ctx.spec.perception.reasoning, *ctx.spec.cognition.linkages]
+    for target, source in filter(None, map(split_link, links)):
+        if target in ctx.invalid_ids:
+            set_aside.add(source)
     for node, data in ctx.graph.nodes(data=True):
         kind: Kind = data["kind"]
         if kind is Kind.ACTION or ctx.graph.out_degree(node) > 0 or node in set_aside:
@@ -725,6 +776,8 @@ def check_reasoning_fields(ctx: Context) -> Iterator[Problem]:
 
 CHECKS: tuple[Check, ...] = (
     check_duplicate_keys,
+    check_link_spelling,
+    check_variables_declared,
     check_variable_ids,
     check_kind_fields,
     check_teacher_forcing,
