@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import networkx as nx
 
-from mmm_toolkit.spec.model import FAMILY_FIELDS, MODULE_OF_KIND, STATE_KINDS, Kind, ModelSpec
-from mmm_toolkit.spec.parameters import kind_of, linkage_parameters, piece_labels
-from mmm_toolkit.spec.variants import split_link
+from mmm_toolkit.spec.model import MODULE_OF_KIND, STATE_KINDS, Kind, ModelSpec
+from mmm_toolkit.spec.resolved import kind_of, resolve
 
 #: Variables that are computed within the instant, without memory of their own.
 STATIC_KINDS: frozenset[Kind] = frozenset(
@@ -63,39 +62,34 @@ def _add(graph: nx.DiGraph, source: str, target: str, **attributes: object) -> N
 
 
 def _add_edge_set(graph: nx.DiGraph, spec: ModelSpec) -> None:
-    for key, term in spec.perception.reasoning.items():
-        link = split_link(key)
-        if link:
-            fields = [getattr(term, name) for name in FAMILY_FIELDS[term.family]]
-            estimated = any(f is not None and f.estimate for f in fields)
+    resolved = resolve(spec)
+    for term in resolved.terms:
+        if term.ends:
+            estimated = any(f is not None and f.value.estimate for f in term.fields)
             _add(
                 graph,
-                link[1],
-                link[0],
+                term.source,
+                term.target,
                 relation="reasoning",
                 family=term.family,
-                key=key,
+                key=term.key,
                 estimated=estimated,
             )
-    bounds = spec.cognition.default_bounds
-    for key, linkage in spec.cognition.linkages.items():
-        link = split_link(key)
-        if not link:
+    for linkage in resolved.linkages:
+        if not linkage.ends:
             continue
-        target_kind = kind_of(link[0])
-        default = bounds.get(target_kind.value) if target_kind else None
-        parameters = [p.id for p in linkage_parameters(key, linkage, default) if p.estimate]
+        parameters = [p.id for p in linkage.pieces if p.value.estimate]
         _add(
             graph,
-            link[1],
-            link[0],
+            linkage.source,
+            linkage.target,
             relation="linkage",
-            key=key,
-            scheduled=linkage.schedule is not None,
-            pieces=len(piece_labels(linkage.schedule)) if linkage.schedule else 1,
+            key=linkage.key,
+            scheduled=linkage.scheduled,
+            pieces=len(linkage.pieces),
             estimated=bool(parameters),
             parameters=parameters,
-            weight=None if parameters else linkage.initial,
+            weight=None if parameters else linkage.pieces[0].value.initial,
         )
     for intention_id, intention in spec.decision.intentions.items():
         for state_id, weight in intention.terms.items():

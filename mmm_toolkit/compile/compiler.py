@@ -22,7 +22,6 @@ from mmm_toolkit.compile.model import (
 from mmm_toolkit.errors import CompileError
 from mmm_toolkit.graph import build_diagram
 from mmm_toolkit.spec.model import (
-    FAMILY_FIELDS,
     STATE_KINDS,
     Access,
     Comparison,
@@ -31,8 +30,8 @@ from mmm_toolkit.spec.model import (
     Normalization,
     VariableType,
 )
-from mmm_toolkit.spec.parameters import ParameterInfo, parameter_table, piece_labels
-from mmm_toolkit.spec.variants import split_link
+from mmm_toolkit.spec.parameters import ParameterInfo, resolved_table
+from mmm_toolkit.spec.resolved import ParameterKey, ResolvedLinkage, ResolvedParameter, resolve
 
 _FAMILY_CODE = {
     "affine": FAMILY_AFFINE,
@@ -46,8 +45,9 @@ class _Lowering:
     def __init__(self, spec: ModelSpec, graph: nx.DiGraph) -> None:
         self.spec = spec
         self.graph = graph
-        self.table: list[ParameterInfo] = parameter_table(spec)
-        self.param_index = {p.id: i for i, p in enumerate(self.table)}
+        self.resolved = resolve(spec)
+        self.table: list[ParameterInfo] = resolved_table(self.resolved)
+        self.param_index = {p.key: i for i, p in enumerate(self.resolved.parameters())}
         kinds = nx.get_node_attributes(graph, "kind")
         self.kind_of: dict[str, Kind] = kinds
         self.slots = [n for kind in _SLOT_KINDS for n in graph if kinds[n] is kind]
@@ -55,18 +55,22 @@ class _Lowering:
         self.input_ids = [n for n in graph if kinds[n] is Kind.INPUT]
         self.input_col = {variable_id: i for i, variable_id in enumerate(self.input_ids)}
 
-    def param(self, pid: str) -> int:
+    def param(self, parameter: ResolvedParameter | None) -> int:
+        """The theta index of a parameter, -1 for an absent one."""
+        if parameter is None:
+            return -1
+        key: ParameterKey = parameter.key
         try:
-            return self.param_index[pid]
+            return self.param_index[key]
         except KeyError:
-            raise CompileError(f"internal: parameter '{pid}' missing from the table") from None
+            raise CompileError(f"internal: parameter '{key.id}' missing from the table") from None
 
     # -- inputs and perception -----------------------------------------------------------
 
     def inputs(self) -> InputTable:
         variables = [self.spec.variables[i] for i in self.input_ids]
         boolean = [v.type is VariableType.BOOLEAN for v in variables]
-        read = {(split_link(key) or ("", ""))[1] for key in self.spec.perception.reasoning}
+        read = {term.source for term in self.resolved.terms}
         read |= {v.captured_by for v in variables if v.captured_by}
         return InputTable(
             ids=tuple(self.input_ids),
@@ -87,16 +91,11 @@ class _Lowering:
 
     def perception(self) -> PerceptionTable:
         targets, columns, families, params = [], [], [], []
-        for key, term in self.spec.perception.reasoning.items():
-            target, source = split_link(key) or ("", "")
-            targets.append(self.slot[target])
-            columns.append(self.input_col[source])
+        for term in self.resolved.terms:
+            targets.append(self.slot[term.target])
+            columns.append(self.input_col[term.source])
             families.append(_FAMILY_CODE[term.family])
-            fields = FAMILY_FIELDS[term.family]
-            row = [
-                self.param(f"{key} : {name}") if getattr(term, name) is not None else -1
-                for name in fields
-            ]
+            row = [self.param(field) for field in term.fields]
             params.append(row + [-1] * (3 - len(row)))
         rpk = [self.slot[v] for v in self.slots if self.kind_of[v] is Kind.RPK]
         return PerceptionTable(
@@ -109,19 +108,11 @@ class _Lowering:
 
     # -- cognition -----------------------------------------------------------------------
 
-    def self_param(self, variable_id: str) -> int:
-        weights = self.spec.cognition.self_weights
-        for key in (variable_id, self.kind_of[variable_id].value):
-            if key in weights:
-                return self.param(f"{key} : self_weight")
-        return -1
-
     def cognition(self) -> tuple[LinkageTable, CognitionTable]:
-        by_target: dict[str, list[str]] = {}
-        for key in self.spec.cognition.linkages:
-            target, _ = split_link(key) or ("", "")
-            by_target.setdefault(target, []).append(key)
-        rows: list[str] = []
+        by_target: dict[str, list[ResolvedLinkage]] = {}
+        for linkage in self.resolved.linkages:
+            by_target.setdefault(linkage.target, []).append(linkage)
+        rows: list[ResolvedLinkage] = []
         targets: list[str] = []
         start, bounds = [0], [0]
         for kinds in ({Kind.PK}, STATE_KINDS, {Kind.BIAS}):
@@ -131,7 +122,8 @@ class _Lowering:
                 start.append(len(rows))
             bounds.append(len(targets))
         self_params = [
-            self.self_param(t) if self.kind_of[t] in STATE_KINDS else -1 for t in targets
+            self.param(self.resolved.self_weight(t)) if self.kind_of[t] in STATE_KINDS else -1
+            for t in targets
         ]
         table = CognitionTable(
             targets=as_index([self.slot[t] for t in targets]),
@@ -141,28 +133,20 @@ class _Lowering:
         )
         return self.linkage_table(rows), table
 
-    def linkage_table(self, rows: Sequence[str]) -> LinkageTable:
-        source, target, piece_start, piece_param = [], [], [0], []
-        sbp_start, sbp, tbp_start, tbp = [0], [], [0], []
-        for key in rows:
-            tgt, src = split_link(key) or ("", "")
-            linkage = self.spec.cognition.linkages[key]
-            source.append(self.slot[src])
-            target.append(self.slot[tgt])
-            schedule = linkage.schedule
-            if schedule is None:
-                piece_param.append(self.param(key))
-            else:
-                piece_param.extend(
-                    self.param(f"{key} [{label}]") for label in piece_labels(schedule)
-                )
-                sbp.extend(schedule.source_breakpoints)
-                tbp.extend(schedule.target_breakpoints)
+    def linkage_table(self, rows: Sequence[ResolvedLinkage]) -> LinkageTable:
+        source, target, piece_start, piece_param = [], [], [0], list[int]()
+        sbp_start, sbp, tbp_start, tbp = [0], list[float](), [0], list[float]()
+        for linkage in rows:
+            source.append(self.slot[linkage.source])
+            target.append(self.slot[linkage.target])
+            piece_param.extend(self.param(piece) for piece in linkage.pieces)
+            sbp.extend(linkage.source_breakpoints)
+            tbp.extend(linkage.target_breakpoints)
             piece_start.append(len(piece_param))
             sbp_start.append(len(sbp))
             tbp_start.append(len(tbp))
         return LinkageTable(
-            keys=tuple(rows),
+            keys=tuple(linkage.key for linkage in rows),
             source=as_index(source),
             target=as_index(target),
             piece_start=as_index(piece_start),
@@ -177,21 +161,16 @@ class _Lowering:
 
     def decision(self) -> DecisionTable:
         decision = self.spec.decision
-        intentions = list(decision.intentions)
+        resolved = self.resolved.intentions
+        intentions = [intention.id for intention in resolved]
         term_intention, term_slot, term_param = [], [], []
-        for i, (intention_id, intention) in enumerate(decision.intentions.items()):
-            for state_id in intention.terms:
+        for i, intention in enumerate(resolved):
+            for state_id, weight in intention.terms:
                 term_intention.append(i)
                 term_slot.append(self.slot[state_id])
-                term_param.append(self.param(f"{intention_id} <- {state_id}"))
-        offsets = [
-            self.param(f"{i} : offset") if decision.intentions[i].offset is not None else -1
-            for i in intentions
-        ]
-        signs = [
-            -1.0 if decision.intentions[i].comparison is Comparison.LESS else 1.0
-            for i in intentions
-        ]
+                term_param.append(self.param(weight))
+        offsets = [self.param(intention.offset) for intention in resolved]
+        signs = [-1.0 if i.comparison is Comparison.LESS else 1.0 for i in resolved]
         return DecisionTable(
             intention_ids=tuple(intentions),
             action_ids=tuple(decision.actions),
@@ -199,7 +178,7 @@ class _Lowering:
             term_slot=as_index(term_slot),
             term_param=as_index(term_param),
             offset_param=as_index(offsets),
-            threshold_param=as_index([self.param(f"{i} : threshold") for i in intentions]),
+            threshold_param=as_index([self.param(i.threshold) for i in resolved]),
             sign=np.asarray(signs, dtype=np.float64),
             action_intention=as_index([intentions.index(i) for i in decision.actions.values()]),
             selection=decision.selection.value,

@@ -29,7 +29,8 @@ from mmm_toolkit.spec.model import (
     Schedule,
     VariableType,
 )
-from mmm_toolkit.spec.parameters import kind_of, parameter_table, piece_labels
+from mmm_toolkit.spec.parameters import parameter_table
+from mmm_toolkit.spec.resolved import kind_of, piece_labels
 from mmm_toolkit.spec.variants import split_link
 
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
