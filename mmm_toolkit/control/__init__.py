@@ -1,0 +1,1 @@
+"""Stability, policies and controllers on a compiled model."""
