@@ -127,3 +127,26 @@ def step_rows(table: pd.DataFrame, n_steps: int, source: str) -> dict[int, dict[
         if present:
             result[int(index)] = present
     return result
+
+
+def read_range_file(path: str | Path, what: str) -> dict[str, tuple[float, float]]:
+    """A mapping of id: [low, high] (finite numbers, low <= high), such as input ranges."""
+    document = load_document(path)
+    if not isinstance(document.data, dict):
+        raise ParameterError(f"{document.locate(())}: {what} must be a mapping of id: [low, high]")
+    result = {}
+    for key, value in document.data.items():
+        location = document.locate((key,))
+        if not (
+            isinstance(value, list)
+            and len(value) == 2
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+            and all(math.isfinite(v) for v in value)
+        ):
+            raise ParameterError(
+                f"{location}: the range of '{key}' must be [low, high] with two finite numbers"
+            )
+        if value[0] > value[1]:
+            raise ParameterError(f"{location}: the range of '{key}' runs from high to low")
+        result[str(key)] = (float(value[0]), float(value[1]))
+    return result

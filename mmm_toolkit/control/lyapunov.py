@@ -125,9 +125,8 @@ def verified(constraints: list[Transition], matrices: Sequence[FloatArray]) -> b
     return True
 
 
-def common_lyapunov(maps: StepMaps, modes: Sequence[Mode]) -> Certificate:
-    """A certificate for arbitrary switching between `modes`, or one with no matrices."""
-    method, positions, constraints = transitions(stage_mode_matrices(maps, modes))
+def certificate(method: str, positions: int, constraints: list[Transition]) -> Certificate:
+    """Solve the LMI of `constraints` over `positions` matrices P and verify the solution."""
     dim = constraints[0].matrix.shape[0] if constraints else 0
     if dim == 0:
         return Certificate(method, 0, (np.zeros((0, 0)),))
@@ -137,6 +136,11 @@ def common_lyapunov(maps: StepMaps, modes: Sequence[Mode]) -> Certificate:
     if solution is None or not verified(constraints, solution):
         return Certificate(method, len(constraints), ())
     return Certificate(method, len(constraints), tuple(solution))
+
+
+def common_lyapunov(maps: StepMaps, modes: Sequence[Mode]) -> Certificate:
+    """A certificate for arbitrary switching between `modes`, or one with no matrices."""
+    return certificate(*transitions(stage_mode_matrices(maps, modes)))
 
 
 def _unstable(matrix: FloatArray) -> bool:

@@ -11,6 +11,8 @@ Method (conservative: a cell that cannot be excluded is reachable):
    monotone in its input), summed per rpk slot.
 3. States: a box that starts at the initial values and the ranges of the measured states (they
    are reset to answers) and grows by interval propagation through every stage of a step,
+   the hull of every value a stage writes (the start values, read only by the first stages,
+   are left out: a cell that only they occupy holds no trajectory),
    each scheduled weight taking the hull of the pieces whose cells its selector's interval
    meets, until the box stops growing. A box still growing after MAX_SWEEPS steps is widened
    to infinity where it grows (so every cell of such a selector is reachable).
@@ -211,16 +213,23 @@ def _stage_box(maps: StepMaps, stage: int, box: Box) -> Box:
     return Box(low, high)
 
 
-def _sweep(maps: StepMaps, box: Box, reasoning: Box) -> Box:
-    """The hull of the box and every value one step from it can take at a stage start."""
+def _sweep(maps: StepMaps, box: Box, reasoning: Box, produced: Box) -> Box:
+    """`produced` widened by every value one step from `box` writes (rpk and stage targets)."""
+    cog = maps.model.cognition
     current = Box(box.low.copy(), box.high.copy())
     rpk = maps.model.perception.rpk_slots
     current.low[rpk], current.high[rpk] = reasoning.low[rpk], reasoning.high[rpk]
-    result = box.hull(current)
+    low, high = produced.low.copy(), produced.high.copy()
+    low[rpk], high[rpk] = (
+        np.minimum(low[rpk], current.low[rpk]),
+        np.maximum(high[rpk], current.high[rpk]),
+    )
     for stage in maps.stages:
         current = _stage_box(maps, stage, current)
-        result = result.hull(current)
-    return result
+        targets = cog.targets[cog.stage_bounds[stage] : cog.stage_bounds[stage + 1]]
+        low[targets] = np.minimum(low[targets], current.low[targets])
+        high[targets] = np.maximum(high[targets], current.high[targets])
+    return Box(low, high)
 
 
 def initial_box(spec: ModelSpec, model: CompiledModel) -> Box:
@@ -236,25 +245,42 @@ def initial_box(spec: ModelSpec, model: CompiledModel) -> Box:
 
 
 def reachable_box(maps: StepMaps, start: Box, reasoning: Box) -> tuple[Box, bool]:
-    """Bounds of every slot over every reachable step and stage; and whether they converged."""
-    box = start
+    """Bounds of every value a stage writes over every reachable step (slots never written:
+    their start values); and whether the bounds converged.
+
+    The start values themselves are read only by the first stages, so a cell that only they
+    occupy holds no trajectory and is not counted as reachable.
+    """
+    produced = Box(np.full_like(start.low, math.inf), np.full_like(start.high, -math.inf))
+    written = np.zeros(len(start.low), dtype=bool)
+    written[maps.model.perception.rpk_slots] = True
+    written[maps.model.cognition.targets] = True
+    converged = False
     for _ in range(MAX_SWEEPS):
-        grown = _sweep(maps, box, reasoning)
-        scale = 1.0 + np.maximum(np.abs(grown.low), np.abs(grown.high))
+        grown = _sweep(maps, start.hull(produced), reasoning, produced)
         with np.errstate(invalid="ignore"):
-            change = np.maximum(box.low - grown.low, grown.high - box.high) / scale
-        box = grown
-        if not np.any(change > _TOLERANCE):
-            return box, True
-        if np.any(np.maximum(np.abs(box.low), np.abs(box.high))[maps.carried] > _HUGE):
+            scale = 1.0 + np.maximum(np.abs(grown.low), np.abs(grown.high))
+            change = np.nan_to_num(
+                np.maximum(produced.low - grown.low, grown.high - produced.high) / scale,
+                nan=np.inf,
+            )
+        produced = grown
+        if not np.any(change[written] > _TOLERANCE):
+            converged = True
             break
-    widened = _sweep(maps, box, reasoning)
-    low = np.where(widened.low < box.low, -math.inf, box.low)
-    high = np.where(widened.high > box.high, math.inf, box.high)
-    box = Box(low, high)
-    for _ in range(len(maps.stages) + 2):  # infinity spreads along the stages
-        box = _sweep(maps, box, reasoning)
-    return box, False
+        if np.any(np.maximum(np.abs(grown.low), np.abs(grown.high))[maps.carried] > _HUGE):
+            break
+    if not converged:
+        widened = _sweep(maps, start.hull(produced), reasoning, produced)
+        produced = Box(
+            np.where(widened.low < produced.low, -math.inf, produced.low),
+            np.where(widened.high > produced.high, math.inf, produced.high),
+        )
+        for _ in range(len(maps.stages) + 2):  # infinity spreads along the stages
+            produced = _sweep(maps, start.hull(produced), reasoning, produced)
+    return Box(
+        np.where(written, produced.low, start.low), np.where(written, produced.high, start.high)
+    ), converged
 
 
 def reachable_modes(maps: StepMaps, box: Box) -> set[Mode]:

@@ -118,10 +118,8 @@ def _pieces(maps: StepMaps, mode: Mode) -> tuple[str, ...]:
     )
 
 
-def equilibrium_selectors(
-    maps: StepMaps, mode: Mode, reasoning: Box
-) -> dict[int, tuple[float, float]]:
-    """Per selector, the range of its value at the mode's equilibrium over the rpk box."""
+def _equilibrium(maps: StepMaps, mode: Mode) -> dict[int, tuple[float, FloatArray]]:
+    """Per selector on a carried slot: its value at the mode's equilibrium, base + gain @ rpk."""
     full = maps.step_matrix(mode)
     carried = maps.carried
     rpk = maps.model.perception.rpk_slots
@@ -132,17 +130,60 @@ def equilibrium_selectors(
     gain = inverse @ full[np.ix_(carried, rpk)]
     base = inverse @ (full[np.ix_(carried, constant)] @ maps.model.initial_x[constant])
     position = {int(s): k for k, s in enumerate(carried)}
-    result = {}
-    for k, selector in enumerate(maps.selectors):
-        row = position.get(selector.slot)
-        if row is None:
+    return {
+        k: (float(base[position[s.slot]]), gain[position[s.slot]])
+        for k, s in enumerate(maps.selectors)
+        if s.slot in position
+    }
+
+
+def equilibrium_range(
+    maps: StepMaps, mode: Mode, reasoning: Box, moved: set[int]
+) -> dict[int, Range] | None:
+    """Per moved selector, the range of its equilibrium value over the rational reasoning
+    values (rpk box) that keep every other selector's equilibrium in the mode's cell (a
+    linear program); None when no such value exists or the range is unbounded."""
+    from scipy.optimize import linprog
+
+    values = _equilibrium(maps, mode)
+    rpk = maps.model.perception.rpk_slots
+    bounds = [(_finite(reasoning.low[s]), _finite(reasoning.high[s])) for s in rpk]
+    rows, limits = [], []
+    for j, (base, gain) in values.items():
+        if j in moved:
             continue
-        low = high = float(base[row])
-        for j, slot in enumerate(rpk):
-            ends = (gain[row, j] * reasoning.low[slot], gain[row, j] * reasoning.high[slot])
-            low, high = low + min(ends), high + max(ends)
-        result[k] = (low, high)
+        low, high = maps.selectors[j].edges(mode[j])
+        if math.isfinite(high):
+            rows.append(gain)
+            limits.append(high - base)
+        if math.isfinite(low):
+            rows.append(-gain)
+            limits.append(base - low)
+    result = {}
+    for k in moved:
+        if k not in values:
+            return None
+        base, gain = values[k]
+        ends = []
+        for sign in (1.0, -1.0):
+            if not len(rpk):
+                ends.append(base)
+                continue
+            solution = linprog(
+                sign * gain,
+                A_ub=np.array(rows) if rows else None,
+                b_ub=np.array(limits) if rows else None,
+                bounds=bounds,
+            )
+            if solution.status != 0:
+                return None
+            ends.append(base + float(gain @ solution.x))
+        result[k] = (min(ends), max(ends))
     return result
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
 
 
 def persistent(maps: StepMaps, mode: Mode, a: FloatArray, reasoning: Box) -> bool:
@@ -164,11 +205,12 @@ def persistent(maps: StepMaps, mode: Mode, a: FloatArray, reasoning: Box) -> boo
             moved.add(k)
     if not moved:
         return True  # growth that never changes the mode
-    bounds = equilibrium_selectors(maps, mode, reasoning)
+    bounds = equilibrium_range(maps, mode, reasoning, moved)
+    if bounds is None:
+        return True
     for k in moved:
         low, high = maps.selectors[k].edges(mode[k])
-        lo, hi = bounds.get(k, (-math.inf, math.inf))
-        if not (low <= lo and hi < high):
+        if not (low <= bounds[k][0] and bounds[k][1] < high):
             return True
     return False
 
