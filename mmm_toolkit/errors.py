@@ -98,5 +98,9 @@ class DataError(MMMError):
     """Interaction data that is missing, malformed or does not fit the model."""
 
 
+class DependencyError(MMMError):
+    """An optional dependency that a command needs is not installed."""
+
+
 class ContextError(MMMError):
     """A problem in a context plug-in's input (for example an invalid puzzle file)."""

@@ -27,6 +27,7 @@ import numpy as np
 
 from mmm_toolkit.compile.model import FloatArray
 from mmm_toolkit.control.modes import Mode, StepMaps
+from mmm_toolkit.errors import DependencyError
 
 #: Above this many step products, the periodic (per-stage) form is used.
 MAX_PRODUCTS = 256
@@ -92,7 +93,12 @@ def transitions(per_stage: list[list[FloatArray]]) -> tuple[str, int, list[Trans
 
 
 def _solve(constraints: list[Transition], positions: int, dim: int) -> list[FloatArray] | None:
-    import cvxpy as cp
+    try:
+        import cvxpy as cp
+    except ImportError:
+        raise DependencyError(
+            "the Lyapunov certificate needs cvxpy: pip install 'mmm-toolkit[control]'"
+        ) from None
 
     identity = np.eye(dim)
     p: list[Any] = [cp.Variable((dim, dim), symmetric=True) for _ in range(positions)]

@@ -33,7 +33,7 @@ import numpy as np
 
 from mmm_toolkit.compile.model import CompiledModel, FloatArray
 from mmm_toolkit.control.lyapunov import Certificate, common_lyapunov
-from mmm_toolkit.control.modes import Mode, StepMaps, all_modes, describe, spectral_radius
+from mmm_toolkit.control.modes import Mode, StepMaps, describe, spectral_radius
 from mmm_toolkit.control.reachability import (
     Box,
     Range,
@@ -234,7 +234,7 @@ def analyse(
     box, converged = reachable_box(maps, initial_box(spec, model), reasoning)
     reachable = reachable_modes(maps, box)
     reports = []
-    for mode in all_modes(maps.selectors):
+    for mode in maps.modes:
         a = maps.step(mode)
         rho = spectral_radius(a)
         holds = mode in reachable and rho >= 1.0 and persistent(maps, mode, a, reasoning)

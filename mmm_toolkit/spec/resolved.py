@@ -84,13 +84,11 @@ class ResolvedParameter:
 
 
 @dataclass(frozen=True)
-class ResolvedTerm:
-    """A rational-reasoning term: `fields` in FAMILY_FIELDS order, None where absent."""
+class _Link:
+    """An element keyed `<target> <- <source>`; ends None when the key is malformed."""
 
     key: str
     ends: tuple[str, str] | None
-    family: str
-    fields: tuple[ResolvedParameter | None, ...]
 
     @property
     def target(self) -> str:
@@ -102,27 +100,25 @@ class ResolvedTerm:
 
 
 @dataclass(frozen=True)
-class ResolvedLinkage:
+class ResolvedTerm(_Link):
+    """A rational-reasoning term: `fields` in FAMILY_FIELDS order, None where absent."""
+
+    family: str
+    fields: tuple[ResolvedParameter | None, ...]
+
+
+@dataclass(frozen=True)
+class ResolvedLinkage(_Link):
     """A linkage weight: one piece when scalar, else one per (source cell, target cell).
 
     Piece index = source cell * (len(target_breakpoints) + 1) + target cell, where a value v
     is in cell m when breakpoints[m-1] <= v < breakpoints[m] (the kernel's rule).
     """
 
-    key: str
-    ends: tuple[str, str] | None
     scheduled: bool
     pieces: tuple[ResolvedParameter, ...]
     source_breakpoints: tuple[float, ...] = ()
     target_breakpoints: tuple[float, ...] = ()
-
-    @property
-    def target(self) -> str:
-        return self.ends[0] if self.ends else ""
-
-    @property
-    def source(self) -> str:
-        return self.ends[1] if self.ends else ""
 
     @property
     def labels(self) -> tuple[str, ...]:
