@@ -26,6 +26,16 @@ from mmm_toolkit.simulate import participant_maxima
 MODEL = Path(__file__).resolve().parents[1] / "models" / "chess_nao.yaml"
 
 
+def _cpu() -> str:
+    """The CPU's model name (Linux), else the machine type."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.partition(":")[2].strip()
+    return platform.machine()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -48,7 +58,7 @@ def main() -> None:
         **result.as_dict(),
         "seconds_per_set": seconds / args.sets,
         "seconds_per_set_without_certificate": uncertified / args.sets,
-        "cpu": platform.processor() or platform.machine(),
+        "cpu": _cpu(),
     }
     if args.json:
         print(json.dumps(results))

@@ -111,10 +111,15 @@ def describe(chosen: Sequence[Selector], mode: Mode) -> str:
     return ", ".join(s.describe(c) for s, c in zip(chosen, mode, strict=True)) or "single mode"
 
 
+def constant_slots(model: CompiledModel) -> IntArray:
+    return np.array(
+        [i for i, v in enumerate(model.slots) if v.startswith("constant.")], dtype=np.int64
+    )
+
+
 def carried_slots(model: CompiledModel) -> IntArray:
     """Slots with a value carried from one step to the next: all but rpk and constants."""
-    fixed = set(model.perception.rpk_slots.tolist())
-    fixed |= {i for i, v in enumerate(model.slots) if v.startswith("constant.")}
+    fixed = set(model.perception.rpk_slots.tolist()) | set(constant_slots(model).tolist())
     return np.array([i for i in range(len(model.slots)) if i not in fixed], dtype=np.int64)
 
 

@@ -33,7 +33,13 @@ import numpy as np
 
 from mmm_toolkit.compile.model import CompiledModel, FloatArray
 from mmm_toolkit.control.lyapunov import Certificate, common_lyapunov
-from mmm_toolkit.control.modes import Mode, StepMaps, describe, spectral_radius
+from mmm_toolkit.control.modes import (
+    Mode,
+    StepMaps,
+    constant_slots,
+    describe,
+    spectral_radius,
+)
 from mmm_toolkit.control.reachability import (
     Box,
     Range,
@@ -123,9 +129,7 @@ def _equilibrium(maps: StepMaps, mode: Mode) -> dict[int, tuple[float, FloatArra
     full = maps.step_matrix(mode)
     carried = maps.carried
     rpk = maps.model.perception.rpk_slots
-    constant = np.array(
-        [i for i, v in enumerate(maps.model.slots) if v.startswith("constant.")], dtype=np.int64
-    )
+    constant = constant_slots(maps.model)
     inverse = np.linalg.inv(np.eye(len(carried)) - full[np.ix_(carried, carried)])
     gain = inverse @ full[np.ix_(carried, rpk)]
     base = inverse @ (full[np.ix_(carried, constant)] @ maps.model.initial_x[constant])
