@@ -13,6 +13,10 @@ from mmm_toolkit.spec.loader import NodePath
 from mmm_toolkit.spec.model import ModelSpec, Scale
 from mmm_toolkit.spec.resolved import ResolvedModel, ResolvedParameter, Role, resolve
 
+# Kept importable from here (identification reads them with the table); defined beside ids.
+from mmm_toolkit.spec.resolved import kind_of as kind_of
+from mmm_toolkit.spec.resolved import piece_labels as piece_labels
+
 
 class Group(StrEnum):
     """Which stage of identification a parameter belongs to."""
