@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import product
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -110,7 +110,7 @@ def _solve(constraints: list[Transition], positions: int, dim: int) -> list[Floa
     problem = cp.Problem(cp.Minimize(bound), lmis)
     for solver in SOLVERS:
         try:
-            problem.solve(solver=solver)  # type: ignore[no-untyped-call]
+            cast(Any, problem).solve(solver=solver)  # cvxpy's solve is untyped
         except cp.error.SolverError:
             continue
         if problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and all(
