@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     "mmm_toolkit.cli.cohort_commands",
     "mmm_toolkit.cli.fit_commands",
     "mmm_toolkit.cli.identifiability_commands",
+    "mmm_toolkit.cli.check_commands",
 )
 
 Handler = Callable[[argparse.Namespace], int]
