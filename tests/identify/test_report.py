@@ -34,6 +34,7 @@ def _tidy(path: Path) -> Path:
                 "kind": "end", "time": 10.0 * index, "input.x": x,
                 "input.flag": int(rng.integers(0, 2)), "belief.x": round(belief, 4),
                 "goal.g": round(goal, 4), "emotion.e": round(emotion, 4),
+                "action.g": int(goal > 0.5),
             })  # fmt: skip
     pd.DataFrame(rows).to_csv(path, index=False)
     return path
