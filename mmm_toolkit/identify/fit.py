@@ -12,6 +12,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -19,6 +20,7 @@ from mmm_toolkit import __version__
 from mmm_toolkit.api import LoadedModel
 from mmm_toolkit.compile import CompiledModel, compile_model
 from mmm_toolkit.compile.model import FloatArray
+from mmm_toolkit.control.stability import analyse as analyse_stability
 from mmm_toolkit.errors import SpecError
 from mmm_toolkit.identify.dataset import build_dataset, read_tidy
 from mmm_toolkit.identify.edits import Change, merged_base
@@ -66,6 +68,7 @@ class FitOutcome:
     redundancies: list[dict[str, object]]
     simplified: Simplified | None
     wall_s: float
+    stability: dict[str, Any] = field(default_factory=dict)
     version: str = __version__
     notes: list[str] = field(default_factory=list)
 
@@ -173,7 +176,7 @@ def fit_participant(
         structural = [Change("fix", f.parameter, f.reason, f.value) for f in fixes]
         simplified = simplify(context, base, first, structural, progress)
         final = simplified.fit
-    return FitOutcome(
+    outcome = FitOutcome(
         model_path=str(model_path),
         variants=tuple(variants),
         options=options,
@@ -187,8 +190,14 @@ def fit_participant(
         thresholds=decision.thresholds(),
         redundancies=[group.as_dict() for group in structure.redundancies],
         simplified=simplified,
-        wall_s=time.perf_counter() - started,
+        wall_s=0.0,
     )
+    # The verdict of `mmm check` on the final model with the fitted values.
+    outcome.stability = analyse_stability(
+        final.spec, final.model, outcome.final_theta(), normalization=dataset.normalization
+    ).as_dict()
+    outcome.wall_s = time.perf_counter() - started
+    return outcome
 
 
 def _parts(split: Split, block: int, train_per_block: int, seed: int) -> dict[str, np.ndarray]:

@@ -108,6 +108,7 @@ def fit_document(outcome: FitOutcome) -> dict[str, Any]:
         "parameters_in_input_model": outcome.values_in_input_model(theta),
         "ensemble": ensemble(outcome),
         "rank": final.uncertainty.rank,
+        "stability": outcome.stability,
         "redundancies": outcome.redundancies,
         "simplification": [step.as_dict() for step in steps],
         "parameter_ids": list(ids),

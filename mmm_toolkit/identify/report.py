@@ -271,6 +271,24 @@ def _thresholds(outcome: FitOutcome) -> list[str]:
     )
 
 
+def _stability(outcome: FitOutcome) -> list[str]:
+    """The verdict of `mmm check` on the final model with the fitted parameters."""
+    report = outcome.stability
+    modes = [
+        (str(m["mode"]), _number(m["spectral_radius"]), "yes" if m["reachable"] else "no")
+        for m in report["modes"]
+    ]
+    lines = [
+        "## Stability",
+        "",
+        f"Verdict: **{report['verdict']}** ({report['explanation']}); common quadratic "
+        f"Lyapunov function: {report['common_lyapunov']}; the paper's W has spectral radius "
+        f"{_number(report['paper_w_spectral_radius'])}.",
+        "",
+    ]
+    return lines + _table(["mode", "spectral radius", "reachable"], modes)
+
+
 def _redundancies(outcome: FitOutcome) -> list[str]:
     lines = ["## Structural redundancies", ""]
     if not outcome.redundancies:
@@ -353,6 +371,7 @@ def markdown(outcome: FitOutcome, stages: Sequence[tuple[str, FloatArray]]) -> s
         _waterfall(stages),
         _parameters(outcome),
         _thresholds(outcome),
+        _stability(outcome),
         _redundancies(outcome),
         _simplification(outcome),
         _predictions(),
