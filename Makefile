@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 MODEL  := models/chess_nao.yaml
 OUT    ?= out
 
-.PHONY: demo test lint schema clean
+.PHONY: demo test lint schema ajv clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -42,5 +42,9 @@ test: lint
 schema: $(STAMP)
 	$(BIN)/mmm schema -o schemas/mmm-model.schema.json
 
+# ajv 8 (strict JSON Schema validator) for tests/spec/test_json_schema_strict.py; needs npm.
+ajv:
+	npm install --no-audit --no-fund --prefix .tools/node ajv-cli@5 ajv@8
+
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) $(OUT) .tools .pytest_cache .mypy_cache .ruff_cache

@@ -41,13 +41,20 @@ class LoadedModel:
 
 
 def validate_file(path: str | Path, variants: Sequence[str] = ()) -> ValidationReport:
-    """Every problem of a model file; raises InputUnreadableError when it cannot be read."""
+    """Every problem of a model file, each variant applied alone too when none is named.
+
+    Raises InputUnreadableError when the file cannot be read.
+    """
     return validate_document(load_document(path), variants)
 
 
 def load_model(path: str | Path, variants: Sequence[str] = ()) -> LoadedModel:
-    """Load and validate a model file; raise SpecError listing every problem if it is invalid."""
-    report = validate_file(path, variants)
+    """Load and validate a model file; raise SpecError listing every problem if it is invalid.
+
+    Of the variants not applied, only the overlays' form is checked (`validate_file` checks
+    each one applied alone when none is named).
+    """
+    report = validate_document(load_document(path), variants, every_variant=False)
     if report.spec is None:
         raise SpecError(list(report.problems))
     return LoadedModel(report.spec, str(path), tuple(variants), report)

@@ -129,9 +129,11 @@ def unreadable_problem(source: str, error: InputUnreadableError) -> Problem:
     return Problem(Severity.ERROR, "unreadable", Location(source), rest.removeprefix(": "))
 
 
-def validate_file(file: str, variants: Sequence[str]) -> ValidationReport:
+def validate_file(
+    file: str, variants: Sequence[str], every_variant: bool = True
+) -> ValidationReport:
     """As api.validate_file, without importing the compiler: these commands never compile."""
-    return validate_document(load_document(file), variants)
+    return validate_document(load_document(file), variants, every_variant)
 
 
 def validate_one(file: str, variants: Sequence[str]) -> FileResult:
@@ -167,7 +169,8 @@ def _validate(args: argparse.Namespace) -> int:
 
 def _load_spec(file: str, variants: Sequence[str]) -> ModelSpec | None:
     """The spec of a valid model; print the problems of an invalid one and return None."""
-    report = validate_file(file, variants)  # InputUnreadableError: main() exits 2
+    # Like api.load_model: of the variants, only those applied are checked beyond their form.
+    report = validate_file(file, variants, every_variant=False)  # unreadable: main() exits 2
     if report.spec is not None:
         return report.spec
     for problem in report.problems:

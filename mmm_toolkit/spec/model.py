@@ -7,6 +7,7 @@ and intentions with thresholds. Nothing here knows about any particular interact
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from enum import StrEnum
 from typing import Annotated, Any, Literal
 
@@ -40,6 +41,39 @@ class Module(StrEnum):
     DECISION = "decision"
 
 
+#: A variable's name, the part of its id after `<kind>.`.
+NAME_PATTERN = "[a-z][a-z0-9_]*"
+
+
+def id_pattern(*kinds: Kind) -> str:
+    """A regular expression for the ids `<kind>.<name>` of the given kinds (all when none)."""
+    return f"({'|'.join(k.value for k in kinds or Kind)})\\.{NAME_PATTERN}"
+
+
+def _key_schema(
+    pattern: str | None = None, names: Mapping[str, str] | None = None
+) -> Callable[[dict[str, Any]], None]:
+    """JSON Schema of a mapping's keys (`propertyNames`), for completion and key checks.
+
+    `names` are fixed keys with their meaning; they are also listed as properties (the value
+    schema of the mapping, described), so that an editor offers them.
+    """
+
+    def extend(schema: dict[str, Any]) -> None:
+        choices: list[dict[str, Any]] = []
+        if names:
+            choices.append({"enum": list(names)})
+            value = schema.get("additionalProperties", {})
+            schema["properties"] = {
+                key: {**value, "description": text} for key, text in names.items()
+            }
+        if pattern:
+            choices.append({"pattern": f"^{pattern}$"})
+        schema["propertyNames"] = choices[0] if len(choices) == 1 else {"anyOf": choices}
+
+    return extend
+
+
 MODULE_OF_KIND: dict[Kind, Module] = {
     Kind.INPUT: Module.PERCEPTION,
     Kind.RPK: Module.PERCEPTION,
@@ -55,10 +89,22 @@ MODULE_OF_KIND: dict[Kind, Module] = {
 
 #: The state variables of cognition: they have memory and may be measured by questionnaires.
 STATE_KINDS: frozenset[Kind] = frozenset({Kind.BELIEF, Kind.GOAL, Kind.EMOTION})
+#: The kinds a cognitive linkage may point to.
+LINKAGE_TARGET_KINDS: tuple[Kind, ...] = (Kind.PK, Kind.BIAS, Kind.BELIEF, Kind.GOAL, Kind.EMOTION)
+_STATES = (Kind.BELIEF, Kind.GOAL, Kind.EMOTION)
+
+
+def link_pattern(targets: tuple[Kind, ...], sources: tuple[Kind, ...]) -> str:
+    """A regular expression for keys `<target> <- <source>`."""
+    return f"{id_pattern(*targets)} <- {id_pattern(*sources)}"
 
 
 class Scale(StrEnum):
-    """Scale on which an optimizer searches a parameter (PEtab's parameterScale)."""
+    """Scale on which an optimizer searches a parameter (PEtab's parameterScale).
+
+    - `lin`: the natural scale.
+    - `log10`: the decimal logarithm (positive bounds only), for rates spanning decades.
+    """
 
     LIN = "lin"
     LOG10 = "log10"
@@ -79,17 +125,22 @@ class ParameterBase(StrictModel):
     """PEtab-like semantics of one model parameter."""
 
     initial: float | None = Field(
-        None, description="Nominal value: the value when fixed, the start point when estimated."
+        None,
+        description="Nominal value: the value when fixed, the start point when estimated; "
+        "default the middle of the bounds.",
     )
     bounds: tuple[float, float] | None = Field(
-        None, description="Lower and upper bound (natural scale) of an estimated parameter."
+        None,
+        description="Lower and upper bound (natural scale) of an estimated parameter; default "
+        "the default bounds of its kind.",
     )
     scale: Scale = Field(Scale.LIN, description="Search scale of an estimated parameter.")
     estimate: bool = Field(True, description="Estimated from data (true) or fixed (false).")
 
 
 class Parameter(ParameterBase):
-    """A parameter: a number (fixed), `estimate`, or a mapping with bounds, initial and scale."""
+    """A parameter: a number (fixed), `estimate` (estimated with the default bounds), or a
+    mapping with bounds, initial, scale and estimate."""
 
 
 # json_schema_input_type: the JSON Schema describes what users write, shorthands included.
@@ -105,6 +156,13 @@ ParameterField = Annotated[
 
 
 class VariableType(StrEnum):
+    """Type of a variable's values.
+
+    - `boolean`: false/true, simulated as 0/1.
+    - `integer`: whole numbers (counts, answers).
+    - `continuous`: real numbers.
+    """
+
     BOOLEAN = "boolean"
     INTEGER = "integer"
     CONTINUOUS = "continuous"
@@ -113,20 +171,31 @@ class VariableType(StrEnum):
 class Question(StrictModel):
     """How a measured state is asked: the question text and the answer scale."""
 
-    text: str
+    text: str = Field(description="The question as the participant reads it.")
     scale: tuple[int, int] = Field((0, 10), description="Lowest and highest answer.")
     low: str | None = Field(None, description="Meaning of the lowest answer.")
     high: str | None = Field(None, description="Meaning of the highest answer.")
 
 
 class Access(StrEnum):
-    """Perceptual access of an input (paper eq. 1)."""
+    """Perceptual access of an input (paper eq. 1).
+
+    - `perfect`: the person perceives every value as it is.
+    - `keep_last`: the person holds the last captured value (where a value is missing or the
+      `captured_by` flag is false); 0 before the first capture.
+    """
 
     PERFECT = "perfect"
     KEEP_LAST = "keep_last"
 
 
 class Normalization(StrEnum):
+    """How an input is scaled before perception.
+
+    - `none`: used as recorded.
+    - `participant_max`: divided by its maximum over the participant's data.
+    """
+
     NONE = "none"
     PARTICIPANT_MAX = "participant_max"
 
@@ -135,14 +204,16 @@ class Variable(StrictModel):
     """One variable of the path diagram. Which fields apply depends on its kind."""
 
     concept: str = Field(description="What the variable means, in plain words.")
-    type: VariableType = VariableType.CONTINUOUS
+    type: VariableType = Field(VariableType.CONTINUOUS, description="Type of its values.")
     range: tuple[float | None, float | None] | None = Field(
         None, description="Admissible values [low, high]; null for an open end."
     )
     initial: float | None = Field(None, description="Initial value of a state variable.")
-    units: str | None = None
+    units: str | None = Field(None, description="Units of its values, for reports.")
     measured: bool = Field(False, description="A state asked by questionnaire (else hidden).")
-    question: Question | None = None
+    question: Question | None = Field(
+        None, description="Measured states: how the questionnaire asks for the value."
+    )
     access: Access = Field(Access.PERFECT, description="Inputs: perceptual access.")
     captured_by: str | None = Field(
         None, description="Inputs with keep_last access: boolean input that flags a capture."
@@ -159,32 +230,38 @@ class Variable(StrictModel):
 # --- perception ----------------------------------------------------------------------------
 
 
+_FAMILY = "Function family of the term; it decides the term's parameters."
+
+
 class AffineTerm(StrictModel):
     """slope * x + intercept."""
 
-    family: Literal["affine"]
-    slope: ParameterField
-    intercept: ParameterField | None = None
+    family: Literal["affine"] = Field(description=_FAMILY)
+    slope: ParameterField = Field(description="Change of the perceived knowledge per unit input.")
+    intercept: ParameterField | None = Field(None, description="Value at input 0; default 0.")
 
 
 class ExponentialTerm(StrictModel):
     """amplitude * exp(-decay * x) + offset."""
 
-    family: Literal["exponential"]
-    amplitude: ParameterField
-    decay: ParameterField
-    offset: ParameterField | None = None
+    family: Literal["exponential"] = Field(description=_FAMILY)
+    amplitude: ParameterField = Field(description="Value above the offset at input 0.")
+    decay: ParameterField = Field(description="Rate at which the term falls per unit input.")
+    offset: ParameterField | None = Field(None, description="Value for a large input; default 0.")
 
 
 class BooleanTerm(StrictModel):
     """if_true when the input is true, else if_false."""
 
-    family: Literal["boolean"]
-    if_true: ParameterField
-    if_false: ParameterField
+    family: Literal["boolean"] = Field(description=_FAMILY)
+    if_true: ParameterField = Field(description="Value when the input is true.")
+    if_false: ParameterField = Field(description="Value when the input is false.")
 
 
-ReasoningTerm = Annotated[AffineTerm | ExponentialTerm | BooleanTerm, Field(discriminator="family")]
+ReasoningTerm = Annotated[
+    AffineTerm | ExponentialTerm | BooleanTerm,
+    Field(discriminator="family", description="One rational reasoning term (paper eq. 2)."),
+]
 
 #: The parameter fields of each function family, in the order the compiled model stores them.
 FAMILY_FIELDS: dict[str, tuple[str, ...]] = {
@@ -195,9 +272,12 @@ FAMILY_FIELDS: dict[str, tuple[str, ...]] = {
 
 
 class Perception(StrictModel):
+    """Perception: rational reasoning from inputs to reasoned perceived knowledge."""
+
     reasoning: dict[str, ReasoningTerm] = Field(
         default_factory=dict,
         description="Rational reasoning terms keyed `rpk.<name> <- input.<name>` (paper eq. 2).",
+        json_schema_extra=_key_schema(link_pattern((Kind.RPK,), (Kind.INPUT,))),
     )
 
 
@@ -211,10 +291,18 @@ class Schedule(StrictModel):
     breakpoint therefore takes the piece above it.
     """
 
-    source_breakpoints: list[float] = Field(default_factory=list)
-    source_labels: list[str] | None = None
-    target_breakpoints: list[float] = Field(default_factory=list)
-    target_labels: list[str] | None = None
+    source_breakpoints: list[float] = Field(
+        default_factory=list, description="Increasing values of the source that split its pieces."
+    )
+    source_labels: list[str] | None = Field(
+        None, description="A name per source piece (one more than the breakpoints)."
+    )
+    target_breakpoints: list[float] = Field(
+        default_factory=list, description="Increasing values of the target that split its pieces."
+    )
+    target_labels: list[str] | None = Field(
+        None, description="A name per target piece (one more than the breakpoints)."
+    )
 
 
 def _schedule_shorthand(value: Any) -> Any:
@@ -251,9 +339,9 @@ LinkageField = Annotated[
 class UpdateOrder(StrEnum):
     """Order of the computations within one model step.
 
-    authors: perceived knowledge once per step with the bias from before the step; then N
-    synchronous iterations of beliefs, goals and emotions, each followed by the biases.
-    pk_each_iteration: as authors, but perceived knowledge is recomputed in every iteration.
+    - `authors`: perceived knowledge once per step with the bias from before the step; then N
+      synchronous iterations of beliefs, goals and emotions, each followed by the biases.
+    - `pk_each_iteration`: as authors, but perceived knowledge is recomputed in every iteration.
     """
 
     AUTHORS = "authors"
@@ -261,18 +349,36 @@ class UpdateOrder(StrEnum):
 
 
 class Cognition(StrictModel):
-    iterations_per_step: int = Field(2, ge=1, le=100)
-    update_order: UpdateOrder = UpdateOrder.AUTHORS
+    """Cognition: cognitive linkages among perceived knowledge, biases and the states."""
+
+    iterations_per_step: int = Field(
+        2, ge=1, le=100, description="Synchronous updates of the states within one model step."
+    )
+    update_order: UpdateOrder = Field(
+        UpdateOrder.AUTHORS, description="Order of the computations within one step."
+    )
     self_weights: dict[str, ParameterField] = Field(
         default_factory=dict,
         description="w_ii keyed by kind (belief, goal, emotion) or by variable id; default 0.",
+        json_schema_extra=_key_schema(
+            id_pattern(*_STATES),
+            {k.value: f"Self weight of every {k.value} without its own." for k in _STATES},
+        ),
     )
     default_bounds: dict[str, tuple[float, float]] = Field(
         default_factory=dict,
         description="Bounds of estimated weights without their own, keyed by target kind.",
+        json_schema_extra=_key_schema(
+            names={
+                k.value: f"Bounds [low, high] of the weights of linkages into a {k.value}."
+                for k in LINKAGE_TARGET_KINDS
+            }
+        ),
     )
     linkages: dict[str, LinkageField] = Field(
-        default_factory=dict, description="Weights keyed `<target> <- <source>` (paper eq. 3)."
+        default_factory=dict,
+        description="Weights keyed `<target> <- <source>` (paper eq. 3).",
+        json_schema_extra=_key_schema(link_pattern(LINKAGE_TARGET_KINDS, tuple(Kind))),
     )
 
 
@@ -280,6 +386,12 @@ class Cognition(StrictModel):
 
 
 class Comparison(StrEnum):
+    """When an intention is active.
+
+    - `>`: when its value exceeds the threshold.
+    - `<`: when its value is below the threshold.
+    """
+
     GREATER = ">"
     LESS = "<"
 
@@ -288,15 +400,23 @@ class Intention(StrictModel):
     """Rational intention selection (paper eq. 10): an affine value compared with a threshold."""
 
     terms: dict[str, ParameterField] = Field(
-        description="Weights of the beliefs and goals that form the intention's value."
+        description="Weights of the beliefs and goals that form the intention's value.",
+        json_schema_extra=_key_schema(id_pattern()),
     )
     offset: ParameterField | None = Field(None, description="The neutral intention theta_i.")
-    comparison: Comparison = Comparison.GREATER
-    threshold: ParameterField
+    comparison: Comparison = Field(
+        Comparison.GREATER, description="Active above (>) or below (<) the threshold."
+    )
+    threshold: ParameterField = Field(description="Value at which the intention turns active.")
 
 
 class Selection(StrEnum):
-    """Rational action selection: how active intentions become actions."""
+    """Rational action selection: how active intentions become actions.
+
+    - `one_to_one`: every active intention carries out its action.
+    - `at_most_one`: the action of the active intention with the largest margin, if any.
+    - `exactly_one`: the action of the intention with the largest margin, active or not.
+    """
 
     ONE_TO_ONE = "one_to_one"
     AT_MOST_ONE = "at_most_one"
@@ -304,10 +424,20 @@ class Selection(StrEnum):
 
 
 class Decision(StrictModel):
-    selection: Selection = Selection.ONE_TO_ONE
-    intentions: dict[str, Intention] = Field(default_factory=dict)
+    """Decision making: rational intention selection and rational action selection."""
+
+    selection: Selection = Field(
+        Selection.ONE_TO_ONE, description="How active intentions become actions."
+    )
+    intentions: dict[str, Intention] = Field(
+        default_factory=dict,
+        description="Intentions keyed by id (paper eq. 10).",
+        json_schema_extra=_key_schema(id_pattern(Kind.INTENTION)),
+    )
     actions: dict[str, str] = Field(
-        default_factory=dict, description="Action id -> the intention it carries out."
+        default_factory=dict,
+        description="Action id -> the intention it carries out.",
+        json_schema_extra=_key_schema(id_pattern(Kind.ACTION)),
     )
 
 
@@ -315,8 +445,12 @@ class Decision(StrictModel):
 
 
 class ObjectiveTerm(StrictModel):
-    weight: float = 1.0
-    transform: Literal["identity", "abs"] = "identity"
+    """One variable's part of the controller's cost J."""
+
+    weight: float = Field(1.0, description="Weight of the variable in J.")
+    transform: Literal["identity", "abs"] = Field(
+        "identity", description="`identity`: the value as it is; `abs`: its absolute value."
+    )
 
 
 def _weight_means_term(value: Any) -> Any:
@@ -332,44 +466,106 @@ ObjectiveTermField = Annotated[
 
 
 class Objective(StrictModel):
+    """The cost J that the controller minimizes over its horizon."""
+
     terms: dict[str, ObjectiveTermField] = Field(
-        default_factory=dict, description="Variable id -> weight in the cost J."
+        default_factory=dict,
+        description="Variable id -> weight in the cost J.",
+        json_schema_extra=_key_schema(id_pattern()),
     )
     clip: tuple[float, float] | None = Field(None, description="Clip each value before summing.")
 
 
 class Constraint(StrictModel):
-    action: str
-    must_be: Literal["inactive", "active"] = "inactive"
-    strength: Literal["hard", "soft"] = "hard"
+    """A requirement on an action of the person under the robot's choices."""
+
+    action: str = Field(
+        description="Id of the constrained action.",
+        json_schema_extra={"pattern": f"^{id_pattern(Kind.ACTION)}$"},
+    )
+    must_be: Literal["inactive", "active"] = Field(
+        "inactive", description="`inactive`: the action must not happen; `active`: it must."
+    )
+    strength: Literal["hard", "soft"] = Field(
+        "hard", description="`hard`: never violated; `soft`: a penalty in the cost."
+    )
 
 
 class Control(StrictModel):
     """The controller's decision variables, objective and constraints."""
 
     candidates: dict[str, list[float | bool]] = Field(
-        default_factory=dict, description="Input id -> the values the robot may choose."
+        default_factory=dict,
+        description="Input id -> the values the robot may choose.",
+        json_schema_extra=_key_schema(id_pattern(Kind.INPUT)),
     )
-    objective: Objective = Field(default_factory=Objective)
-    constraints: list[Constraint] = Field(default_factory=list)
+    objective: Objective = Field(
+        default_factory=Objective, description="The cost the controller minimizes."
+    )
+    constraints: list[Constraint] = Field(
+        default_factory=list, description="Requirements on the person's actions."
+    )
 
 
 class Identification(StrictModel):
     """Settings of `mmm fit`."""
 
-    seed: int = 0
-    restarts: int = Field(250, ge=1)
-    iterations: int = Field(120, ge=1)
-    horizon: int = Field(1, ge=1)
-    horizon_weights: list[float] | None = None
-    split_block: int = Field(3, ge=1)
-    split_train_per_block: int = Field(2, ge=1)
-    identified_top: int = Field(5, ge=1)
-    identified_within: float = Field(0.10, ge=0)
-    identified_max_std: float = Field(0.15, gt=0)
+    seed: int = Field(0, description="Seed of every random choice of the fit (recorded).")
+    restarts: int = Field(250, ge=1, description="Optimizer starts from random points.")
+    iterations: int = Field(120, ge=1, description="Iterations of the optimizer per start.")
+    horizon: int = Field(
+        1, ge=1, description="Steps predicted from each measured point (teacher forcing)."
+    )
+    horizon_weights: list[float] | None = Field(
+        None, description="Weight of each predicted step in the cost; default all 1."
+    )
+    split_block: int = Field(
+        3, ge=1, description="Data points per block of the train/test split, in time order."
+    )
+    split_train_per_block: int = Field(
+        2, ge=1, description="Points of each block drawn at random for training."
+    )
+    identified_top: int = Field(
+        5, ge=1, description="Starts with the lowest final costs that judge identification."
+    )
+    identified_within: float = Field(
+        0.10, ge=0, description="Of those, the ones within this fraction of the lowest cost."
+    )
+    identified_max_std: float = Field(
+        0.15,
+        gt=0,
+        description="A parameter is identified when its standard deviation over them is below.",
+    )
 
 
 # --- variants ------------------------------------------------------------------------------
+
+_VARIABLES = "Every variable of the path diagram, keyed by its id `<kind>.<name>`."
+_VARIABLE_KEYS = _key_schema(id_pattern())
+_PERCEPTION = "Perception: rational reasoning terms."
+_COGNITION = "Cognition: linkage weights, self weights and the update order."
+_DECISION = "Decision making: intentions and the actions that carry them out."
+_CONTROL = "The robot's choices, the cost it minimizes and its constraints."
+_IDENTIFICATION = "Settings of the fit of the parameters to one person's data."
+
+
+class Overlay(StrictModel):
+    """A partial model document: the sections a variant adds to or replaces.
+
+    Every field is optional; an element of a keyed collection (a variable, a linkage, ...) is
+    whole, as in a model file.
+    """
+
+    variables: dict[str, Variable] = Field(
+        default_factory=dict, description=_VARIABLES, json_schema_extra=_VARIABLE_KEYS
+    )
+    perception: Perception = Field(default_factory=Perception, description=_PERCEPTION)
+    cognition: Cognition = Field(default_factory=Cognition, description=_COGNITION)
+    decision: Decision = Field(default_factory=Decision, description=_DECISION)
+    control: Control = Field(default_factory=Control, description=_CONTROL)
+    identification: Identification = Field(
+        default_factory=Identification, description=_IDENTIFICATION
+    )
 
 
 class Variant(StrictModel):
@@ -380,31 +576,52 @@ class Variant(StrictModel):
     removed is skipped, so overlays compose in any order the user gives.
     """
 
-    description: str = ""
-    remove: list[str] = Field(default_factory=list, description="Ids of elements to remove.")
-    add: dict[str, Any] = Field(default_factory=dict)
-    replace: dict[str, Any] = Field(default_factory=dict)
+    description: str = Field("", description="What the variant changes, in plain words.")
+    remove: list[str] = Field(
+        default_factory=list,
+        description="Ids of elements to remove: variables (with what only they fed) or "
+        "`<target> <- <source>` links.",
+    )
+    add: Overlay = Field(
+        default_factory=Overlay,
+        description="New elements of the keyed collections, as a partial model document.",
+    )
+    replace: Overlay = Field(
+        default_factory=Overlay,
+        description="Elements and settings that take the place of the base model's, as a "
+        "partial model document.",
+    )
 
 
 class ModelInfo(StrictModel):
-    name: str
-    description: str = ""
+    """What the model is and where it comes from."""
+
+    name: str = Field(description="Short name of the model.")
+    description: str = Field("", description="What the model is for, in plain words.")
     context: str | None = Field(None, description="Context plug-in, e.g. `chess`.")
-    references: list[str] = Field(default_factory=list)
+    references: list[str] = Field(
+        default_factory=list, description="Papers or reports the model comes from."
+    )
 
 
 class ModelSpec(StrictModel):
     """A whole MMM for one human-robot interaction context."""
 
     mmm: Literal[1] = Field(description="Format version of the model file.")
-    model: ModelInfo
-    variables: dict[str, Variable]
-    perception: Perception = Field(default_factory=Perception)
-    cognition: Cognition = Field(default_factory=Cognition)
-    decision: Decision = Field(default_factory=Decision)
-    control: Control = Field(default_factory=Control)
-    identification: Identification = Field(default_factory=Identification)
-    variants: dict[str, Variant] = Field(default_factory=dict)
+    model: ModelInfo = Field(description="Name, description and context of the model.")
+    variables: dict[str, Variable] = Field(description=_VARIABLES, json_schema_extra=_VARIABLE_KEYS)
+    perception: Perception = Field(default_factory=Perception, description=_PERCEPTION)
+    cognition: Cognition = Field(default_factory=Cognition, description=_COGNITION)
+    decision: Decision = Field(default_factory=Decision, description=_DECISION)
+    control: Control = Field(default_factory=Control, description=_CONTROL)
+    identification: Identification = Field(
+        default_factory=Identification, description=_IDENTIFICATION
+    )
+    variants: dict[str, Variant] = Field(
+        default_factory=dict,
+        description="Named overlays of the base model, applied with `--variant NAME`.",
+        json_schema_extra=_key_schema(NAME_PATTERN),
+    )
 
 
 #: Sections an overlay may touch, and which of them are keyed collections of elements.

@@ -2,12 +2,13 @@
 
 Overlays work on the plain document (not on the pydantic objects) so that the merged model is
 validated exactly like a hand-written one, and every element keeps the location it came from.
+The document's schema stage must have passed: overlays are then mappings of known sections.
 """
 
 from __future__ import annotations
 
 import copy
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
 from mmm_toolkit.errors import Problem, Severity
@@ -19,7 +20,6 @@ _LINK_COLLECTIONS: tuple[tuple[str, ...], ...] = (
     ("perception", "reasoning"),
     ("cognition", "linkages"),
 )
-_SECTIONS = ("variables", "perception", "cognition", "decision", "control", "identification")
 
 
 def split_link(element_id: str) -> tuple[str, str] | None:
@@ -33,8 +33,9 @@ def split_link(element_id: str) -> tuple[str, str] | None:
 class _Overlay:
     """Applies one variant to a deep copy of the document, collecting problems."""
 
-    def __init__(self, document: Document, name: str) -> None:
+    def __init__(self, document: Document, name: str, added_elsewhere: frozenset[str]) -> None:
         self.document = document
+        self.added_elsewhere = added_elsewhere
         self.data: dict[str, Any] = document.data
         self.name = name
         self.origin: NodePath = ("variants", name)
@@ -70,7 +71,8 @@ class _Overlay:
     # -- remove --------------------------------------------------------------------------
 
     def remove(self, element_id: str, where: NodePath) -> None:
-        if not self._remove_element(element_id):
+        # An element that another variant adds may be removed by this one, composed after it.
+        if not self._remove_element(element_id) and element_id not in self.added_elsewhere:
             self._problem(
                 where,
                 f"variant '{self.name}' removes '{element_id}', which the model does not have "
@@ -152,18 +154,8 @@ class _Overlay:
 
     # -- add / replace -------------------------------------------------------------------
 
-    def merge(self, overlay: Any, mode: str) -> None:
-        if not isinstance(overlay, dict):
-            self._problem((*self.origin, mode), f"'{mode}' must be a mapping of sections", "")
-            return
+    def merge(self, overlay: dict[str, Any], mode: str) -> None:
         for section, value in overlay.items():
-            if section not in _SECTIONS:
-                self._problem(
-                    (*self.origin, mode, section),
-                    f"unknown section '{section}' in '{mode}'",
-                    f"use one of: {', '.join(_SECTIONS)}",
-                )
-                continue
             self._merge_at((str(section),), value, mode)
 
     def _merge_at(self, path: tuple[str, ...], value: Any, mode: str) -> None:
@@ -186,11 +178,8 @@ class _Overlay:
             )
 
     def _merge_collection(
-        self, path: tuple[str, ...], value: Any, mode: str, where: NodePath
+        self, path: tuple[str, ...], value: dict[str, Any], mode: str, where: NodePath
     ) -> None:
-        if not isinstance(value, dict):
-            self._problem(where, f"'{'.'.join(path)}' must be a mapping keyed by id", "")
-            return
         target = self._collection(path, create=(mode == "add"))
         kind = OVERLAY_COLLECTIONS[path]
         for key, entry in value.items():
@@ -212,8 +201,28 @@ def _iter_remove(variant: Any) -> Iterator[tuple[int, Any]]:
     yield from enumerate(removals if isinstance(removals, list) else [])
 
 
-def apply_variants(document: Document, names: Sequence[str]) -> tuple[Document, list[Problem]]:
-    """The document with the named variants applied in order, and the problems found."""
+def added_elements(document: Document, names: Iterable[str]) -> frozenset[str]:
+    """Ids of the elements that the named variants add, in every keyed collection."""
+    variants = document.data.get("variants")
+    ids: set[str] = set()
+    for name in names:
+        variant = variants.get(name) if isinstance(variants, dict) else None
+        for path in OVERLAY_COLLECTIONS:
+            node = variant.get("add") if isinstance(variant, dict) else None
+            for part in path:
+                node = node.get(part) if isinstance(node, dict) else None
+            ids.update(str(key) for key in node or ())
+    return frozenset(ids)
+
+
+def apply_variants(
+    document: Document, names: Sequence[str], added_elsewhere: frozenset[str] = frozenset()
+) -> tuple[Document, list[Problem]]:
+    """The document with the named variants applied in order, and the problems found.
+
+    added_elsewhere: ids that other variants add, so that removing one is not an error when a
+    variant is checked on its own.
+    """
     merged = Document(
         document.source,
         copy.deepcopy(document.data),
@@ -237,7 +246,7 @@ def apply_variants(document: Document, names: Sequence[str]) -> tuple[Document, 
                 )
             )
             continue
-        overlay = _Overlay(merged, name)
+        overlay = _Overlay(merged, name, added_elsewhere)
         variant = variants[name]
         for index, element_id in _iter_remove(variant):
             overlay.remove(str(element_id), ("variants", name, "remove", index))

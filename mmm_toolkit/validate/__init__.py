@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from mmm_toolkit.errors import Problem, Severity
 from mmm_toolkit.spec.loader import Document
 from mmm_toolkit.spec.model import ModelSpec
-from mmm_toolkit.spec.variants import apply_variants
+from mmm_toolkit.spec.variants import added_elements, apply_variants
 from mmm_toolkit.validate.checks import run_checks
-from mmm_toolkit.validate.schema import validate_schema
+from mmm_toolkit.validate.schema import SchemaResult, validate_schema
 
 
 @dataclass(frozen=True)
@@ -40,22 +40,63 @@ def _order(problem: Problem) -> tuple[int, int, int]:
     return (stage, problem.location.line, problem.location.column)
 
 
-def validate_document(document: Document, variants: Sequence[str] = ()) -> ValidationReport:
-    """Validate the base document, then the document with the variants applied, in order."""
+def validate_document(
+    document: Document, variants: Sequence[str] = (), every_variant: bool = True
+) -> ValidationReport:
+    """Validate the base document, then the document with the variants applied, in order.
+
+    Without variants (and with every_variant), every variant the file declares is also
+    checked, each applied alone to the base; its problems are reported where they are in the
+    file, and the spec is the base's. The schema stage checks every overlay in any case.
+    """
     base = validate_schema(document)
     problems = list(base.problems)
-    spec = base.spec
-    target = document
-    if variants and base.spec is not None:
-        target, variant_problems = apply_variants(document, variants)
+    if variants:
+        spec, variant_problems = _checked(document, base, variants)
         problems.extend(variant_problems)
-        merged = validate_schema(target)
-        problems.extend(merged.problems)
-        spec = merged.spec
-        base = merged
-    if spec is not None:
-        problems.extend(run_checks(spec, target, base.invalid_ids))
+    else:
+        spec, base_problems = _checked(document, base, ())
+        problems.extend(base_problems)
+        names = _declared_variants(base)
+        for name in names if every_variant else ():
+            others = added_elements(document, [n for n in names if n != name])
+            _, variant_problems = _checked(document, base, (name,), others)
+            problems.extend(
+                replace(p, message=f"with variant '{name}': {p.message}")
+                for p in variant_problems
+                if p not in problems
+            )
     unique = list(dict.fromkeys(problems))
     unique.sort(key=_order)
     clean = spec if not any(p.severity is Severity.ERROR for p in unique) else None
     return ValidationReport(document.source, tuple(variants), clean, tuple(unique))
+
+
+def _declared_variants(base: SchemaResult) -> list[str]:
+    """The variants whose overlays passed the schema (the others are reported already)."""
+    if base.spec is None:
+        return []
+    return [name for name in base.spec.variants if name not in base.invalid_variants]
+
+
+def _checked(
+    document: Document,
+    base: SchemaResult,
+    variants: Sequence[str],
+    added_elsewhere: frozenset[str] = frozenset(),
+) -> tuple[ModelSpec | None, list[Problem]]:
+    """The spec with the variants applied and the problems beyond the base schema's."""
+    if base.spec is None:
+        return None, []
+    if not variants:
+        return base.spec, run_checks(base.spec, document, base.invalid_ids)
+    set_aside = [name for name in variants if name in base.invalid_variants]
+    if set_aside:
+        # Applying a broken overlay would only repeat what the schema stage said about it.
+        return None, []
+    target, problems = apply_variants(document, variants, added_elsewhere)
+    merged = validate_schema(target)
+    problems.extend(merged.problems)
+    if merged.spec is not None:
+        problems.extend(run_checks(merged.spec, target, merged.invalid_ids))
+    return merged.spec, problems

@@ -18,6 +18,7 @@ from mmm_toolkit.errors import Problem, Severity
 from mmm_toolkit.graph import STATIC_KINDS, build_diagram
 from mmm_toolkit.spec.loader import Document, NodePath
 from mmm_toolkit.spec.model import (
+    NAME_PATTERN,
     STATE_KINDS,
     Access,
     ExponentialTerm,
@@ -32,7 +33,7 @@ from mmm_toolkit.spec.model import (
 from mmm_toolkit.spec.parameters import kind_of, parameter_table, piece_labels
 from mmm_toolkit.spec.variants import split_link
 
-_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+_NAME = re.compile(f"^{NAME_PATTERN}$")
 
 #: Which kinds may feed a cognitive linkage into each target kind (the module order).
 LINKAGE_SOURCES: dict[Kind, frozenset[Kind]] = {

@@ -1,7 +1,8 @@
 """Stage 1 of validation: the document against the pydantic schema, with located problems.
 
-When an element of a keyed collection (a variable, a linkage, ...) breaks the schema, it is set
-aside and the rest is validated again, so that stage 2 can still check everything else.
+When an element of a keyed collection (a variable, a linkage, ...) or a variant breaks the
+schema, it is set aside and the rest is validated again, so that stage 2 can still check
+everything else.
 """
 
 from __future__ import annotations
@@ -18,6 +19,9 @@ from mmm_toolkit.spec.loader import Document, NodePath
 from mmm_toolkit.spec.model import OVERLAY_COLLECTIONS, ModelSpec
 
 _MAX_ROUNDS = 50
+_VARIANTS = ("variants",)
+#: What a broken element can be set aside from: the keyed collections, and the variants.
+_SET_ASIDE = (*OVERLAY_COLLECTIONS, _VARIANTS)
 
 
 @dataclass
@@ -26,6 +30,8 @@ class SchemaResult:
     problems: list[Problem]
     #: ids of collection elements set aside because they broke the schema
     invalid_ids: set[str] = field(default_factory=set)
+    #: names of the variants set aside because their overlays broke the schema
+    invalid_variants: set[str] = field(default_factory=set)
 
 
 #: The last part of a pydantic `loc` for an error in a mapping key rather than its value.
@@ -130,12 +136,13 @@ def _collection_entry(path: NodePath) -> tuple[tuple[str, ...], str | int] | Non
     """The keyed collection and element key that `path` lies in, if any (deepest first)."""
     for length in range(len(path) - 1, 0, -1):
         prefix = tuple(str(p) for p in path[:length])
-        if prefix in OVERLAY_COLLECTIONS:
+        if prefix in _SET_ASIDE:
             return prefix, path[length]
     return None
 
 
-def _set_aside(data: dict[str, Any], path: NodePath) -> str | None:
+def _set_aside(data: dict[str, Any], path: NodePath) -> tuple[tuple[str, ...], str] | None:
+    """Remove the element that `path` lies in; its collection and key, or None."""
     entry = _collection_entry(path)
     if entry is None:
         return None
@@ -145,7 +152,7 @@ def _set_aside(data: dict[str, Any], path: NodePath) -> str | None:
     # The key as parsed (1.5, not '1.5'), so that a key of the wrong type is found too.
     if isinstance(node, dict) and found:
         del node[key]
-        return str(part)
+        return collection_path, str(part)
     return None
 
 
@@ -154,9 +161,10 @@ def validate_schema(document: Document) -> SchemaResult:
     data = copy.deepcopy(document.data)
     problems: list[Problem] = []
     invalid: set[str] = set()
+    variants: set[str] = set()
     for _ in range(_MAX_ROUNDS):
         try:
-            return SchemaResult(ModelSpec.model_validate(data), problems, invalid)
+            return SchemaResult(ModelSpec.model_validate(data), problems, invalid, variants)
         except ValidationError as exc:
             progressed = False
             for error in exc.errors():
@@ -166,13 +174,14 @@ def validate_schema(document: Document) -> SchemaResult:
                     Problem(Severity.ERROR, "schema", document.locate(path), message, fix, path)
                 )
             for error in exc.errors():
-                key = _set_aside(data, _data_path(data, error["loc"]))
-                if key is not None:
-                    invalid.add(key)
+                aside = _set_aside(data, _data_path(data, error["loc"]))
+                if aside is not None:
+                    collection, key = aside
+                    (variants if collection == _VARIANTS else invalid).add(key)
                     progressed = True
             if not progressed:
                 break
-    return SchemaResult(None, _unique(problems), invalid)
+    return SchemaResult(None, _unique(problems), invalid, variants)
 
 
 def _unique(problems: list[Problem]) -> list[Problem]:

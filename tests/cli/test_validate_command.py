@@ -159,3 +159,23 @@ def test_no_file_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
         main(["validate"])
     assert caught.value.code == 2
     capsys.readouterr()
+
+
+def test_without_variant_every_variant_is_checked(
+    capsys: pytest.CaptureFixture[str], write_yaml: WriteYaml
+) -> None:
+    text = TINY_MODEL + (
+        "variants:\n"
+        "  fine:\n    replace:\n      cognition:\n        iterations_per_step: 3\n"
+        "  dangling:\n    add:\n      cognition:\n        linkages:\n"
+        "          goal.g <- belief.y: 0.5\n"
+    )
+    path = write_yaml(text)
+    code, out, _ = _run(capsys, str(path))
+    assert code == 1
+    [line, summary] = out.splitlines()
+    assert line.startswith(f"{path}:{line_of(text, 'goal.g <- belief.y')}:")
+    assert "with variant 'dangling': the source 'belief.y'" in line
+    assert summary == f"{path}: 1 error"
+    # Named, only the variants given are applied.
+    assert _run(capsys, str(path), "--variant", "fine")[0] == 0

@@ -24,7 +24,6 @@ variants:
         linkages:
           bias.x <- emotion.e: {bounds: [-1, 1]}
           pk.x <- bias.x: 1
-      cognition_settings_by_mistake: {}
   drop_bias_link:
     remove: [bias.x <- emotion.e]
   add_existing:
@@ -113,20 +112,63 @@ def test_shipped_simplified_removes_goals_intentions_actions_and_constraints(
 
 
 def test_add_new_elements() -> None:
-    spec, problems = _apply(
-        ["add_bias"], OVERLAYS.replace("      cognition_settings_by_mistake: {}\n", "")
-    )
+    spec, problems = _apply(["add_bias"])
     assert problems == []
     assert spec is not None
     assert "bias.x" in spec.variables
     assert spec.cognition.linkages["pk.x <- bias.x"].initial == 1
 
 
-def test_add_an_unknown_section_is_an_error() -> None:
-    _, problems = _apply(["add_bias"])
-    [problem] = [p for p in problems if p.check == "variant"]
-    assert "unknown section 'cognition_settings_by_mistake'" in problem.message
-    assert problem.location.line == line_of(TINY_MODEL + OVERLAYS, "cognition_settings_by_mistake")
+BROKEN_OVERLAYS = """\
+variants:
+  typo:
+    add:
+      cognitoin:
+        linkages:
+          goal.g <- belief.x: 0.5
+  goal_as_text:
+    replace:
+      cognition:
+        self_weights:
+          goal: high
+  fine:
+    replace:
+      cognition:
+        iterations_per_step: 3
+"""
+
+
+@pytest.mark.parametrize("names", [[], ["fine"], ["typo"]])
+def test_a_broken_overlay_is_a_schema_error_where_it_is(names: list[str]) -> None:
+    spec, problems = _apply(names, BROKEN_OVERLAYS)
+    assert spec is None
+    text = TINY_MODEL + BROKEN_OVERLAYS
+    assert [(p.check, p.location.line) for p in problems] == [
+        ("schema", line_of(text, "cognitoin:")),
+        ("schema", line_of(text, "goal: high")),
+    ]
+    assert "unknown field 'cognitoin'" in problems[0].message
+
+
+def test_without_variants_every_variant_is_checked_alone() -> None:
+    spec, problems = _apply([])
+    assert spec is None
+    text = TINY_MODEL + OVERLAYS
+    found = {(p.check, p.location.line, p.message.partition(":")[0]) for p in problems}
+    assert found == {
+        ("variant", line_of(text, "goal.g <- emotion.e: 0.3"), "with variant 'add_existing'"),
+        ("variant", line_of(text, "iterations_per_step: 3"), "with variant 'add_setting'"),
+        ("unused-variable", line_of(text, "constant.c:"), "with variant 'drop_goal'"),
+        ("variant", line_of(text, "goal.nothing"), "with variant 'drop_unknown'"),
+    }
+
+
+def test_a_semantic_problem_inside_a_variant_is_found_without_naming_it() -> None:
+    overlays = OVERLAYS.replace("bias.x <- emotion.e: {bounds", "bias.x <- emotion.ee: {bounds")
+    _, problems = _apply([], overlays)
+    [problem] = [p for p in problems if p.check == "unknown-id"]
+    assert problem.message.startswith("with variant 'add_bias': the source 'emotion.ee'")
+    assert problem.location.line == line_of(TINY_MODEL + overlays, "emotion.ee")
 
 
 def test_add_of_an_existing_element_is_an_error() -> None:
@@ -177,7 +219,7 @@ def test_unknown_variant() -> None:
 
 
 def test_order_matters() -> None:
-    overlays = OVERLAYS.replace("      cognition_settings_by_mistake: {}\n", "")
+    overlays = OVERLAYS
     spec, problems = _apply(["add_bias", "drop_bias_link"], overlays)
     assert spec is not None
     assert "bias.x <- emotion.e" not in spec.cognition.linkages
@@ -194,7 +236,7 @@ def test_applying_does_not_change_the_base_document() -> None:
 
 
 def test_merged_elements_keep_the_location_of_the_variant() -> None:
-    overlays = OVERLAYS.replace("      cognition_settings_by_mistake: {}\n", "")
+    overlays = OVERLAYS
     merged, _ = apply_variants(_document(overlays), ["add_bias"])
     location = merged.locate(("cognition", "linkages", "bias.x <- emotion.e"))
     assert location.line == line_of(TINY_MODEL + overlays, "bias.x <- emotion.e: {bounds")
@@ -214,3 +256,8 @@ def test_shipped_variants_are_valid(shipped_model: Path, names: list[str], inten
     assert report.problems == ()
     assert report.spec is not None
     assert len(report.spec.decision.intentions) == intentions
+
+
+def test_a_model_used_without_variants_is_not_blocked_by_a_variant_it_does_not_apply() -> None:
+    report = validate_document(_document(), [], every_variant=False)
+    assert report.spec is not None and report.problems == ()
