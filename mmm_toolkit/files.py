@@ -72,6 +72,55 @@ def write_yaml(path: str | Path, data: dict[str, Any], header: str = "") -> None
     Path(path).write_text(comment + text, encoding="utf-8")
 
 
+#: The table formats the toolkit reads and writes, by file extension.
+TABLE_SUFFIXES = (".csv", ".parquet")
+
+
+def table_suffix(path: str | Path) -> str:
+    """The table format of a file name (`.csv`, `.parquet`); DataError for another."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in TABLE_SUFFIXES:
+        raise DataError(f"{path}: unknown data file type (use {' or '.join(TABLE_SUFFIXES)})")
+    return suffix
+
+
+def write_table(frame: pd.DataFrame, path: str | Path) -> None:
+    """Write a table as CSV or Parquet (by the extension), without the index.
+
+    CSV prints every float exactly (it reads back bit for bit). A table of numbers goes
+    through Arrow's CSV writer, an order of magnitude faster than pandas' cell-by-cell
+    formatting; one with text through pandas, because Arrow would quote every text cell.
+    """
+    file = Path(path)
+    suffix = table_suffix(file)
+    try:
+        if suffix == ".parquet":
+            frame.to_parquet(file, index=False)
+        elif _numbers_only(frame):
+            _write_csv_by_arrow(frame, file)
+        else:
+            frame.to_csv(file, index=False)
+    except OSError as error:
+        raise DataError(f"{file}: cannot write: {error}") from error
+
+
+def _numbers_only(frame: pd.DataFrame) -> bool:
+    """Numeric and boolean columns only, under names that need no quotes."""
+    plain = all(not set(str(name)) & set(',"\r\n') for name in frame.columns)
+    return plain and all(
+        pd.api.types.is_numeric_dtype(dtype) or pd.api.types.is_bool_dtype(dtype)
+        for dtype in frame.dtypes
+    )
+
+
+def _write_csv_by_arrow(frame: pd.DataFrame, file: Path) -> None:
+    import pyarrow as pa
+    import pyarrow.csv as pa_csv
+
+    options = pa_csv.WriteOptions(quoting_style="none", quoting_header="none")
+    pa_csv.write_csv(pa.Table.from_pandas(frame, preserve_index=False), file, options)
+
+
 def read_table(path: str | Path) -> pd.DataFrame:
     """A CSV (or Parquet) table; unreadable files raise InputUnreadableError."""
     source = str(path)

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
+from scipy import sparse
 
 from mmm_toolkit.compile import kernels
 from mmm_toolkit.compile.model import BoolArray, CompiledModel, FloatArray
@@ -29,7 +30,7 @@ def input_matrix(model: CompiledModel, rows: InputRows | pd.DataFrame) -> FloatA
     An input the model does not read (`recorded_only`) may be absent; it is then 0.
     """
     frame = rows if isinstance(rows, pd.DataFrame) else pd.DataFrame(list(rows))
-    columns = []
+    columns: list[FloatArray] = []
     missing = []
     for input_id, read in zip(model.inputs.ids, model.inputs.read, strict=True):
         short = input_id.partition(".")[2]
@@ -37,24 +38,30 @@ def input_matrix(model: CompiledModel, rows: InputRows | pd.DataFrame) -> FloatA
         if name not in frame.columns:
             if read:
                 missing.append(input_id)
-            columns.append(pd.Series(np.zeros(len(frame))))
+            columns.append(np.zeros(len(frame)))
             continue
-        columns.append(pd.to_numeric(frame[name].map(_as_number), errors="coerce"))
+        columns.append(_column_numbers(frame[name]))
     if missing:
         raise DataError(
             f"the inputs lack the column(s) {', '.join(missing)} of model '{model.name}'"
         )
     if not columns:
         return np.zeros((len(frame), 0))
-    return np.column_stack([c.to_numpy(dtype=np.float64) for c in columns])
+    return np.column_stack(columns)
 
 
-def _as_number(value: object) -> object:
-    if isinstance(value, str) and value.strip().lower() in ("true", "false"):
-        return 1.0 if value.strip().lower() == "true" else 0.0
-    if isinstance(value, bool | np.bool_):
-        return float(value)
-    return value
+def _column_numbers(column: pd.Series) -> FloatArray:
+    """A column as float64, whole-column operations only: booleans and `true`/`false` text
+    become 1/0, other text NaN."""
+    if pd.api.types.is_bool_dtype(column) or pd.api.types.is_numeric_dtype(column):
+        return column.to_numpy(dtype=np.float64, na_value=np.nan)
+    numbers = pd.to_numeric(column, errors="coerce").to_numpy(
+        dtype=np.float64, na_value=np.nan, copy=True
+    )
+    text = column.astype("string").str.strip().str.lower()
+    for word, value in (("true", 1.0), ("false", 0.0)):
+        numbers[text.eq(word).to_numpy(dtype=bool, na_value=False)] = value
+    return numbers
 
 
 def participant_maxima(model: CompiledModel, inputs: FloatArray) -> dict[str, float]:
@@ -167,11 +174,7 @@ def decide(
 ) -> tuple[FloatArray, BoolArray, BoolArray]:
     """Rational intention selection and action selection on simulated values (B, R, S, n)."""
     table = model.decision
-    n_sets = theta.shape[0]
-    coefficients = np.zeros((n_sets, len(table.intention_ids), len(model.slots)))
-    # Terms are keyed by state within an intention, so no (intention, slot) pair repeats.
-    coefficients[:, table.term_intention, table.term_slot] = theta[:, table.term_param]
-    intention_values = np.einsum("bin,brsn->brsi", coefficients, values)
+    intention_values = _term_sums(model, theta, values)
     has_offset = table.offset_param >= 0
     offsets = np.where(has_offset, theta[:, np.maximum(table.offset_param, 0)], 0.0)
     intention_values = intention_values + offsets[:, None, None, :]
@@ -180,6 +183,23 @@ def decide(
     intentions = margin > 0
     actions = _select(table.selection, margin[..., table.action_intention])
     return intention_values, intentions, actions
+
+
+def _term_sums(model: CompiledModel, theta: FloatArray, values: FloatArray) -> FloatArray:
+    """Per intention, the sum of its weighted terms (B, R, S, n_intentions).
+
+    Linear in the number of terms: each term's product is added to its intention through a
+    sparse (terms x intentions) incidence matrix.
+    """
+    table = model.decision
+    n_terms, n_intentions = len(table.term_slot), len(table.intention_ids)
+    products = values[..., table.term_slot] * theta[:, None, None, table.term_param]
+    incidence = sparse.csr_array(
+        (np.ones(n_terms), (np.arange(n_terms), table.term_intention)),
+        shape=(n_terms, n_intentions),
+    )
+    sums = incidence.T @ products.reshape(-1, n_terms).T
+    return np.asarray(sums.T).reshape(*values.shape[:3], n_intentions)
 
 
 def _select(selection: str, margin: FloatArray) -> BoolArray:

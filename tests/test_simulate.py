@@ -9,13 +9,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import pytest
 import yaml
 
 from mmm_toolkit.api import load_model
-from mmm_toolkit.compile import CompiledModel
+from mmm_toolkit.compile import CompiledModel, kernels
 from mmm_toolkit.errors import DataError, ParameterError
 from mmm_toolkit.simulate import (
+    decide,
     input_matrix,
     participant_maxima,
     perceive,
@@ -351,3 +353,92 @@ def test_unmeasured_points_do_not_score(toy: CompiledModel) -> None:
     predictions = teacher_forced(toy, theta, raw, measured)
     partial = prediction_errors(toy, predictions, measured)[0]
     assert partial == pytest.approx(full - predictions[0, 1, 0, toy.slot("goal.rest")] ** 2)
+
+
+def _chains(n: int) -> dict[str, Any]:
+    """n independent chains input -> rpk -> pk -> belief -> goal -> intention -> action."""
+    variables: dict[str, Any] = {}
+    document: dict[str, Any] = {
+        "mmm": 1,
+        "model": {"name": f"chains{n}"},
+        "variables": variables,
+        "perception": {"reasoning": {}},
+        "cognition": {"self_weights": {"belief": 0.5, "goal": 0.5}, "linkages": {}},
+        "decision": {"intentions": {}, "actions": {}},
+    }
+    for i in range(n):
+        for kind in ("input", "rpk", "pk", "belief", "goal", "intention", "action"):
+            variables[f"{kind}.c{i}"] = {"concept": f"{kind} {i}"}
+        document["perception"]["reasoning"][f"rpk.c{i} <- input.c{i}"] = {
+            "family": "affine",
+            "slope": 1,
+        }
+        links = document["cognition"]["linkages"]
+        links.update({f"pk.c{i} <- rpk.c{i}": 1, f"belief.c{i} <- pk.c{i}": 1})
+        links[f"goal.c{i} <- belief.c{i}"] = 1
+        document["decision"]["intentions"][f"intention.c{i}"] = {
+            "terms": {f"goal.c{i}": (i + 1) / n, f"belief.c{i}": -1},
+            "offset": 0.25,
+            "threshold": 0.1 * (i % 3),
+        }
+        document["decision"]["actions"][f"action.c{i}"] = f"intention.c{i}"
+    return document
+
+
+def test_decisions_of_a_model_with_many_variables(tmp_path: Path) -> None:
+    n = 60  # 420 variables, 60 intentions of two terms each
+    model = load_model(_write(tmp_path, _chains(n))).compile()
+    rng = np.random.default_rng(7)
+    values = rng.normal(size=(2, 3, 4, len(model.slots)))
+    theta = np.stack([model.nominal, model.nominal])
+    theta[1] *= 2  # a second set: every weight, offset and threshold doubled
+    intention_values, intentions, actions = decide(model, theta, values)
+    for i in range(n):
+        goal, belief = (
+            values[..., model.slot(f"goal.c{i}")],
+            values[..., model.slot(f"belief.c{i}")],
+        )
+        scale = np.array([1.0, 2.0])[:, None, None]
+        expected = scale * ((i + 1) / n * goal - belief + 0.25)
+        column = model.decision.intention_ids.index(f"intention.c{i}")
+        np.testing.assert_allclose(intention_values[..., column], expected, rtol=1e-12)
+        assert (intentions[..., column] == (expected > scale * 0.1 * (i % 3))).all()
+    assert (actions == intentions).all()  # one_to_one
+
+
+def test_one_long_run_uses_the_serial_kernel(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The parallel kernel spreads (set, run) jobs over threads; one job cannot be spread."""
+    model = load_model(_write(tmp_path, TOY)).compile()
+    calls: list[int] = []
+    parallel = kernels._parallel_kernel
+
+    def spy(n_jobs: int, arguments: Any) -> None:
+        calls.append(n_jobs)
+        parallel(n_jobs, arguments)
+
+    monkeypatch.setattr(kernels, "_parallel_kernel", spy)
+    theta = model.nominal
+    long_run = np.ones((kernels.PARALLEL_WORK * 4, len(model.inputs.ids)))
+    simulate(model, theta, long_run)
+    assert calls == []
+    two_runs = np.ones((2, kernels.PARALLEL_WORK, len(model.inputs.ids)))
+    both = simulate(model, theta, two_runs)
+    assert calls == [2]
+    one = simulate(model, theta, two_runs[0])
+    np.testing.assert_array_equal(both.values[:, :1], one.values)
+
+
+def test_inputs_from_text_booleans_numbers_and_gaps(tmp_path: Path) -> None:
+    model = load_model(_write(tmp_path, TOY)).compile()
+    frame = pd.DataFrame(
+        {
+            "effort": pd.Series([" 2.5", "x", None, "3"], dtype=object),
+            "praise": pd.Series(["TRUE", " false ", True, 0], dtype=object),
+        }
+    )
+    raw = input_matrix(model, frame)
+    effort, praise = (model.inputs.ids.index(f"input.{n}") for n in ("effort", "praise"))
+    np.testing.assert_array_equal(raw[:, effort], [2.5, np.nan, np.nan, 3.0])
+    np.testing.assert_array_equal(raw[:, praise], [1.0, 0.0, 1.0, 0.0])

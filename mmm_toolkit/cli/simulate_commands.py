@@ -39,7 +39,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--normalization",
         help="divisor per normalized input (YAML); default: the maxima of the inputs table",
     )
-    parser.add_argument("-o", "--output", required=True, help="trajectory CSV to write")
+    parser.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        help="trajectory to write: .csv (exact floats) or .parquet (much faster for long runs)",
+    )
     parser.set_defaults(func=run_simulate)
 
 
@@ -47,7 +52,14 @@ def run_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
     from mmm_toolkit.api import load_model
-    from mmm_toolkit.files import read_mapping_file, read_parameter_file, read_table, step_rows
+    from mmm_toolkit.files import (
+        read_mapping_file,
+        read_parameter_file,
+        read_table,
+        step_rows,
+        table_suffix,
+        write_table,
+    )
     from mmm_toolkit.simulate import (
         input_matrix,
         participant_maxima,
@@ -56,6 +68,8 @@ def run_simulate(args: argparse.Namespace) -> int:
         state_vector,
     )
 
+    output = Path(args.output)
+    table_suffix(output)  # before the work: a long run should not end in a name it cannot use
     loaded = load_model(args.file, args.variant)
     model = loaded.compile()
     theta = model.parameter_vector(read_parameter_file(args.params))
@@ -89,8 +103,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     frame = result.frame()
     for column, input_id in enumerate(model.inputs.ids):
         frame.insert(1 + column, input_id, inputs[:, column])
-    output = Path(args.output)
-    frame.to_csv(output, index=False, float_format="%.17g")
+    write_table(frame, output)
     _write_meta(args, output, result.normalization, len(frame), int(np.count_nonzero(reset_mask)))
     print(f"{output}: {len(frame)} steps, {len(frame.columns) - 1} variables")
     return 0

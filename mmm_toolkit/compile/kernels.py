@@ -150,6 +150,8 @@ def _parallel_kernel(n_jobs, arguments):  # type: ignore[no-untyped-def]
 CHUNKS = 64
 #: Below this many run-steps, waking the thread pool costs more than it saves.
 PARALLEL_WORK = 2_000
+#: The parallel kernel spreads (set, run) jobs over the threads: one job cannot be spread.
+PARALLEL_JOBS = 2
 
 
 @numba.njit(cache=True)
@@ -202,7 +204,8 @@ def run(
     n_sets, (n_runs, n_steps) = theta.shape[0], perceived.shape[:2]
     out = np.empty((n_sets, n_runs, n_steps, len(model.slots)))
     n_jobs = n_sets * n_runs
-    kernel = _parallel_kernel if n_jobs * n_steps >= PARALLEL_WORK else _serial_kernel
+    parallel = n_jobs >= PARALLEL_JOBS and n_jobs * n_steps >= PARALLEL_WORK
+    kernel = _parallel_kernel if parallel else _serial_kernel
     arguments = (
         _kernel_array(theta, np.float64),
         _kernel_array(perceived, np.float64),

@@ -44,6 +44,7 @@ import numpy as np
 import pandas as pd
 
 from mmm_toolkit.errors import DataError, InputUnreadableError, Location, Problem, Severity
+from mmm_toolkit.files import TABLE_SUFFIXES, write_table
 
 REQUIRED_COLUMNS = ("participant", "session", "index", "puzzle", "kind", "time")
 OPTIONAL_COLUMNS = ("label",)
@@ -55,7 +56,7 @@ KINDS = DATA_POINT_KINDS + RECORD_KINDS
 INPUT_PREFIX = "input."
 RAW_SUFFIX = ":raw"
 ACTION_KIND = "action"
-SUFFIXES = (".csv", ".parquet")
+SUFFIXES = TABLE_SUFFIXES
 
 _NAME = r"[a-z_][a-z0-9_]*"
 _INPUT_RE = re.compile(rf"input\.{_NAME}")
@@ -198,16 +199,7 @@ def read_sessions(path: str | Path) -> pd.DataFrame:
 
 def write_sessions(df: pd.DataFrame, path: str | Path) -> None:
     """Write a tidy data frame to ``.csv`` or ``.parquet`` (by extension), without the index."""
-    path = Path(path)
-    if _suffix(path) not in SUFFIXES:
-        raise DataError(f"{path}: unknown data file type (use .csv or .parquet)")
-    try:
-        if _suffix(path) == ".csv":
-            df.to_csv(path, index=False)
-        else:
-            df.to_parquet(path, index=False)
-    except OSError as error:
-        raise DataError(f"{path}: cannot write: {error}") from error
+    write_table(df, path)
 
 
 def load_sessions(path: str | Path, scale: Scale = DEFAULT_SCALE) -> pd.DataFrame:
@@ -454,76 +446,72 @@ def _check_actions(df: pd.DataFrame, source: str) -> list[Problem]:
     return problems
 
 
-def _session_groups(df: pd.DataFrame) -> Iterator[tuple[tuple[str, str], list[int]]]:
-    """Row positions of each (participant, session), in file order."""
-    groups: dict[tuple[str, str], list[int]] = {}
-    keys = zip(df["participant"].astype(str), df["session"].astype(str), strict=True)
-    for position, key in enumerate(keys):
-        groups.setdefault(key, []).append(position)
-    yield from groups.items()
+def _session_codes(df: pd.DataFrame) -> np.ndarray:
+    """Each row's (participant, session) group, numbered in order of first appearance."""
+    keys = [df["participant"].astype(str), df["session"].astype(str)]
+    return df.groupby(keys, sort=False, dropna=False).ngroup().to_numpy()
 
 
-def _check_order(df: pd.DataFrame, source: str) -> list[Problem]:
-    """Time non-decreasing and index increasing within each session, in file order."""
+def _check_sessions(df: pd.DataFrame, source: str) -> list[Problem]:
+    """Within each session: time and index order, and at least 2 data points."""
     if not {"participant", "session"} <= set(df.columns):
         return []
+    codes = _session_codes(df)
     problems = []
     orders = (("time", "data.time-order", False), ("index", "data.index-order", True))
     for name, check, strict in orders:
-        if name not in df.columns:
-            continue
-        values = _as_float(df[name]).to_numpy()
-        for _, positions in _session_groups(df):
-            problems += _order_problems(source, name, check, strict, values, positions)
+        if name in df.columns:
+            problems += _order_problems(df, source, name, check, strict, codes)
+    if "kind" in df.columns:
+        problems += _size_problems(df, source, codes)
     return problems
 
 
 def _order_problems(
-    source: str, name: str, check: str, strict: bool, values: np.ndarray, positions: list[int]
+    df: pd.DataFrame, source: str, name: str, check: str, strict: bool, codes: np.ndarray
 ) -> list[Problem]:
     # Compare with the largest earlier value, so one out-of-place row gives one problem.
-    problems = []
-    previous = -math.inf
-    for position in positions:
-        value = values[position]
-        if math.isnan(value):
-            continue
-        if value < previous or (strict and value == previous):
-            relation = "not after" if strict else "before"
-            problems.append(
-                _error(
-                    source,
-                    _line(position),
-                    check,
-                    f"column '{name}': {value:g} is {relation} {previous:g} on an earlier row "
-                    "of the same session",
-                    "sort each session's rows in time order"
-                    + (" and number them 0, 1, 2, ..." if strict else ""),
-                )
-            )
-        previous = max(previous, value)
-    return problems
+    values = _as_float(df[name]).reset_index(drop=True)
+    by_session = values.groupby(codes)
+    running = by_session.cummax().groupby(codes).ffill()
+    earlier = running.groupby(codes).shift(1).fillna(-math.inf).to_numpy()
+    current = values.to_numpy()
+    wrong = (current < earlier) | (strict & (current == earlier))
+    relation = "not after" if strict else "before"
+    fix = "sort each session's rows in time order" + (
+        " and number them 0, 1, 2, ..." if strict else ""
+    )
+    return [
+        _error(
+            source,
+            _line(position),
+            check,
+            f"column '{name}': {current[position]:g} is {relation} {earlier[position]:g} on an "
+            "earlier row of the same session",
+            fix,
+        )
+        for position in _positions(wrong)
+    ]
 
 
-def _check_session_sizes(df: pd.DataFrame, source: str) -> list[Problem]:
-    if not {"participant", "session", "kind"} <= set(df.columns):
-        return []
+def _size_problems(df: pd.DataFrame, source: str, codes: np.ndarray) -> list[Problem]:
     is_point = df["kind"].isin(DATA_POINT_KINDS).to_numpy()
-    problems = []
-    for (participant, session), positions in _session_groups(df):
-        n_points = int(is_point[positions].sum())
-        if n_points < 2:
-            problems.append(
-                _warning(
-                    source,
-                    _line(positions[0]),
-                    "data.too-few-points",
-                    f"session {session} of participant {participant} has {n_points} data "
-                    "point(s); at least 2 are needed for a one-step-ahead target",
-                    "add the session's other data points, or drop the session",
-                )
-            )
-    return problems
+    points = np.bincount(codes, weights=is_point, minlength=codes.max(initial=-1) + 1)
+    _, first = np.unique(codes, return_index=True)
+    participants, sessions = df["participant"].astype(str), df["session"].astype(str)
+    return [
+        _warning(
+            source,
+            _line(int(position)),
+            "data.too-few-points",
+            f"session {sessions.iat[position]} of participant {participants.iat[position]} has "
+            f"{int(points[group])} data point(s); at least 2 are needed for a one-step-ahead "
+            "target",
+            "add the session's other data points, or drop the session",
+        )
+        for group, position in enumerate(first)
+        if points[group] < 2
+    ]
 
 
 Check = Callable[[pd.DataFrame, str], list[Problem]]
@@ -533,8 +521,7 @@ _CHECKS: tuple[Check, ...] = (
     _check_integers,
     _check_kinds,
     _check_actions,
-    _check_order,
-    _check_session_sizes,
+    _check_sessions,
 )
 
 

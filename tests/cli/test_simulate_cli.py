@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 import pytest
 import yaml
 
@@ -47,7 +48,7 @@ def test_simulate_reproduces_a_golden_free_run(tmp_path: Path) -> None:
     for row, step in zip(rows, case["steps"], strict=True):
         for variable_id, value in step["expected"].items():
             if isinstance(value, bool):
-                assert row[variable_id] == str(value)
+                assert row[variable_id] == str(value).lower()
             else:
                 assert abs(float(row[variable_id]) - value) <= 1e-9
     meta = yaml.safe_load((tmp_path / "out.meta.yaml").read_text())
@@ -139,3 +140,28 @@ def test_unknown_session(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     table.write_text("\n".join([rows[0] + ",session", *(r + ",1" for r in rows[1:])]) + "\n")
     assert main([*args, "--session", "4"]) == 1
     assert "no data points of session 4 (sessions: 1)" in capsys.readouterr().err
+
+
+def test_parquet_output_holds_the_same_trajectory(tmp_path: Path) -> None:
+    _, args = _golden_files(tmp_path)
+    assert main(args) == 0
+    parquet = [*args[:-1], str(tmp_path / "out.parquet")]
+    assert main(parquet) == 0
+    # CSV writes a whole float without decimals, so only the values compare, not the dtypes.
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(tmp_path / "out.parquet"),
+        pd.read_csv(tmp_path / "out.csv"),
+        check_dtype=False,
+        rtol=0,
+        atol=0,
+    )
+    assert (tmp_path / "out.meta.yaml").is_file()
+
+
+def test_an_unknown_output_extension_fails_before_simulating(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _, args = _golden_files(tmp_path)
+    assert main([*args[:-1], str(tmp_path / "out.txt")]) == 1
+    assert "out.txt: unknown data file type (use .csv or .parquet)" in capsys.readouterr().err
+    assert list(tmp_path.glob("out*")) == []

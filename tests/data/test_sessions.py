@@ -409,3 +409,21 @@ def test_check_custom_scale(tmp_path: Path) -> None:
 def test_check_unreadable_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["data", "check", str(tmp_path / "missing.csv")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_interleaved_sessions_are_checked_each_on_its_own() -> None:
+    # Session 2's rows come between session 1's: each session's order is its own.
+    df = small_frame().iloc[[0, 3, 1, 4, 2]].reset_index(drop=True)
+    assert validate_sessions(df, SOURCE) == []
+    df.loc[4, "time"] = 9.0  # session 1's end, now before its mid at 10.0 (line 2)
+    df.loc[3, "index"] = 0  # session 2's end repeats the index of its mid
+    problems = [(p.check, p.location.line) for p in validate_sessions(df, SOURCE)]
+    assert problems == [("data.index-order", 5), ("data.time-order", 6)]
+
+
+def test_an_out_of_place_row_is_one_problem_against_the_largest_earlier_time() -> None:
+    df = small_frame()
+    df.loc[0, "time"] = 40.0  # every later row of session 1 is before it
+    [first, second] = problems_of(df, "data.time-order")
+    assert (first.location.line, second.location.line) == (3, 4)
+    assert "10 is before 40" in first.message and "25.5 is before 40" in second.message
