@@ -1,6 +1,7 @@
 """How the cost of each command grows with the work (run on demand, not in the test suite).
 
-    python benchmarks/bench_scaling.py [--json] [--quick]
+    python benchmarks/bench_scaling.py [--json] [--quick] [--top 6] [--chains 10 100 1000]
+        [--only validate_params simulate single_run decide data_check cohort]
 
 Every command runs in this process through `mmm_toolkit.cli.main.main` (start-up excluded,
 numba's compilation done in a warm-up), on generated inputs of growing size:
@@ -35,6 +36,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from mmm_toolkit import files
 from mmm_toolkit.api import load_model
 from mmm_toolkit.cli.main import main as mmm
 from mmm_toolkit.compile import CompiledModel, kernels
@@ -75,10 +77,16 @@ def _quiet(argv: Sequence[str]) -> int:
 
 
 def _command(argv: Sequence[str], repeats: int) -> float:
-    code = _quiet(argv)
-    if code not in (0, 1):
-        raise RuntimeError(f"mmm {' '.join(argv)} exited {code}")
-    return _seconds(lambda: _quiet(argv), repeats)
+    """Best time of `repeats` runs of a command (after a warm-up run when repeats > 1)."""
+
+    def run() -> None:
+        code = _quiet(argv)
+        if code not in (0, 1):
+            raise RuntimeError(f"mmm {' '.join(argv)} exited {code}")
+
+    if repeats > 1:
+        run()
+    return _seconds(run, repeats)
 
 
 def _repeats(size: int, large: int) -> int:
@@ -176,16 +184,17 @@ def _simulate_phases(model: CompiledModel, theta: np.ndarray, inputs_csv: Path) 
     start = time.perf_counter()
     frame = result.frame()
     phases["frame"] = time.perf_counter() - start
+    # The command's writer; a checkout from before files.write_table wrote CSV through pandas.
+    write = getattr(files, "write_table", None)
     with tempfile.TemporaryDirectory() as scratch:
-        start = time.perf_counter()
-        frame.to_csv(Path(scratch) / "t.csv", index=False, float_format="%.17g")
-        phases["write_csv_17g"] = time.perf_counter() - start
-        start = time.perf_counter()
-        frame.to_csv(Path(scratch) / "t.csv", index=False)
-        phases["write_csv_repr"] = time.perf_counter() - start
-        start = time.perf_counter()
-        frame.to_parquet(Path(scratch) / "t.parquet", index=False)
-        phases["write_parquet"] = time.perf_counter() - start
+        for suffix in (".csv", ".parquet") if write else (".csv",):
+            path = Path(scratch) / f"t{suffix}"
+            start = time.perf_counter()
+            if write:
+                write(frame, path)
+            else:
+                frame.to_csv(path, index=False, float_format="%.17g")
+            phases[f"write{suffix.replace('.', '_')}"] = time.perf_counter() - start
     return phases
 
 
@@ -196,7 +205,8 @@ def bench_simulate(folder: Path, sizes: Sequence[int], rng: np.random.Generator)
     params.write_text(yaml.safe_dump(values), encoding="utf-8")
     theta = model.parameter_vector(values)
     results: dict[str, Any] = {"size": "steps", "steps": list(sizes)}
-    by_output: dict[str, list[float]] = {"csv": [], "parquet": []}
+    parquet = hasattr(files, "write_table")  # a checkout from before wrote CSV only
+    by_output: dict[str, list[float]] = {"csv": [], "parquet": []} if parquet else {"csv": []}
     phases = []
     for steps in sizes:
         inputs = folder / f"inputs{steps}.csv"
@@ -300,49 +310,49 @@ def bench_cohort(folder: Path, sizes: Sequence[int]) -> dict[str, Any]:
 
 
 def _ratios(node: Any, baseline: float) -> Any:
-    """The same structure with every list of seconds divided by the baseline."""
+    """The same structure with every time (a float) divided by the baseline."""
     if isinstance(node, dict):
         return {k: _ratios(v, baseline) for k, v in node.items() if k != "exponent"}
-    if isinstance(node, list) and node and all(isinstance(v, float) for v in node):
-        return [v / baseline for v in node]
     if isinstance(node, list):
         return [_ratios(v, baseline) for v in node]
-    return node
+    return node / baseline if isinstance(node, float) else node
+
+
+BENCHMARKS = ("validate_params", "simulate", "single_run", "decide", "data_check", "cohort")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quick", action="store_true", help="smaller sizes (a check that it runs)")
+    parser.add_argument("--top", type=int, default=6, help="largest steps and rows: 10**TOP")
+    parser.add_argument("--chains", type=int, nargs="+", default=[10, 100, 1000])
+    parser.add_argument("--only", nargs="+", choices=BENCHMARKS, default=list(BENCHMARKS))
     args = parser.parse_args()
-    top = 4 if args.quick else 6
+    top = 4 if args.quick else args.top
     steps = [10**k for k in range(3, top + 1)]
-    rows = [10**k for k in range(3, top + 1)]
-    chains = [10, 100] if args.quick else [10, 100, 1000]
+    chains = [10, 100] if args.quick else args.chains
     rng = np.random.default_rng(SEED)
     baseline_before = _baseline()
     with tempfile.TemporaryDirectory() as scratch:
         folder = Path(scratch)
-        results: dict[str, Any] = {
-            "cpu": platform.processor() or platform.machine(),
-            "seed": SEED,
-            "validate_params": bench_model_commands(folder, chains),
-            "simulate": bench_simulate(folder, steps, rng),
-            "single_run_kernel": bench_single_run(steps, rng),
-            "decide": bench_decide(folder, chains),
-            "data_check": bench_data_check(folder, rows),
-            "simulate_cohort": bench_cohort(folder, [1, 2] if args.quick else [1, 2, 4, 8]),
+        runs: dict[str, Callable[[], dict[str, Any]]] = {
+            "validate_params": lambda: bench_model_commands(folder, chains),
+            "simulate": lambda: bench_simulate(folder, steps, rng),
+            "single_run": lambda: bench_single_run(steps, rng),
+            "decide": lambda: bench_decide(folder, chains),
+            "data_check": lambda: bench_data_check(folder, steps),
+            "cohort": lambda: bench_cohort(folder, [1, 2] if args.quick else [1, 2, 4, 8]),
         }
+        results: dict[str, Any] = {name: runs[name]() for name in args.only}
     baseline = min(baseline_before, _baseline())
     results["cpu"] = _cpu_name()
+    results["seed"] = SEED
     results["baseline_seconds"] = baseline
     results["ratios_to_baseline"] = _ratios(
         {k: v for k, v in results.items() if isinstance(v, dict)}, baseline
     )
-    if args.json:
-        print(json.dumps(results))
-        return
-    print(json.dumps(results, indent=1))
+    print(json.dumps(results) if args.json else json.dumps(results, indent=1))
 
 
 def _cpu_name() -> str:

@@ -549,7 +549,19 @@ _CONTROL = "The robot's choices, the cost it minimizes and its constraints."
 _IDENTIFICATION = "Settings of the fit of the parameters to one person's data."
 
 
-class Overlay(StrictModel):
+class Sections(StrictModel):
+    """The sections of a model file after its variables, each optional."""
+
+    perception: Perception = Field(default_factory=Perception, description=_PERCEPTION)
+    cognition: Cognition = Field(default_factory=Cognition, description=_COGNITION)
+    decision: Decision = Field(default_factory=Decision, description=_DECISION)
+    control: Control = Field(default_factory=Control, description=_CONTROL)
+    identification: Identification = Field(
+        default_factory=Identification, description=_IDENTIFICATION
+    )
+
+
+class Overlay(Sections):
     """A partial model document: the sections a variant adds to or replaces.
 
     Every field is optional; an element of a keyed collection (a variable, a linkage, ...) is
@@ -558,13 +570,6 @@ class Overlay(StrictModel):
 
     variables: dict[str, Variable] = Field(
         default_factory=dict, description=_VARIABLES, json_schema_extra=_VARIABLE_KEYS
-    )
-    perception: Perception = Field(default_factory=Perception, description=_PERCEPTION)
-    cognition: Cognition = Field(default_factory=Cognition, description=_COGNITION)
-    decision: Decision = Field(default_factory=Decision, description=_DECISION)
-    control: Control = Field(default_factory=Control, description=_CONTROL)
-    identification: Identification = Field(
-        default_factory=Identification, description=_IDENTIFICATION
     )
 
 
@@ -604,19 +609,12 @@ class ModelInfo(StrictModel):
     )
 
 
-class ModelSpec(StrictModel):
+class ModelSpec(Sections):
     """A whole MMM for one human-robot interaction context."""
 
     mmm: Literal[1] = Field(description="Format version of the model file.")
     model: ModelInfo = Field(description="Name, description and context of the model.")
     variables: dict[str, Variable] = Field(description=_VARIABLES, json_schema_extra=_VARIABLE_KEYS)
-    perception: Perception = Field(default_factory=Perception, description=_PERCEPTION)
-    cognition: Cognition = Field(default_factory=Cognition, description=_COGNITION)
-    decision: Decision = Field(default_factory=Decision, description=_DECISION)
-    control: Control = Field(default_factory=Control, description=_CONTROL)
-    identification: Identification = Field(
-        default_factory=Identification, description=_IDENTIFICATION
-    )
     variants: dict[str, Variant] = Field(
         default_factory=dict,
         description="Named overlays of the base model, applied with `--variant NAME`.",
