@@ -198,7 +198,9 @@ def _term_sums(model: CompiledModel, theta: FloatArray, values: FloatArray) -> F
         (np.ones(n_terms), (np.arange(n_terms), table.term_intention)),
         shape=(n_terms, n_intentions),
     )
-    sums = incidence.T @ products.reshape(-1, n_terms).T
+    # Explicit row counts: -1 cannot be inferred when a model has no terms.
+    rows = int(np.prod(values.shape[:3]))
+    sums = incidence.T @ products.reshape(rows, n_terms).T
     return np.asarray(sums.T).reshape(*values.shape[:3], n_intentions)
 
 

@@ -442,3 +442,16 @@ def test_inputs_from_text_booleans_numbers_and_gaps(tmp_path: Path) -> None:
     effort, praise = (model.inputs.ids.index(f"input.{n}") for n in ("effort", "praise"))
     np.testing.assert_array_equal(raw[:, effort], [2.5, np.nan, np.nan, 3.0])
     np.testing.assert_array_equal(raw[:, praise], [1.0, 0.0, 1.0, 0.0])
+
+
+def test_a_model_without_intentions_decides_nothing(tmp_path: Path) -> None:
+    document = copy.deepcopy(TOY)
+    document["decision"] = {}
+    for variable_id in [
+        v for v in document["variables"] if v.split(".")[0] in ("intention", "action")
+    ]:
+        del document["variables"][variable_id]
+    model = load_model(_write(tmp_path, document)).compile()
+    result = simulate(model, model.nominal, np.ones((3, len(model.inputs.ids))))
+    assert result.intention_values.shape == (1, 1, 3, 0)
+    assert result.actions.shape == (1, 1, 3, 0)
