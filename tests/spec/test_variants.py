@@ -171,6 +171,7 @@ def test_without_variants_every_variant_is_checked_alone() -> None:
         ("variant", line_of(text, "iterations_per_step: 3"), "with variant 'add_setting'"),
         ("unused-variable", line_of(text, "constant.c:"), "with variant 'drop_goal'"),
         ("variant", line_of(text, "goal.nothing"), "with variant 'drop_unknown'"),
+        ("variant", line_of(text, "goal.g <- belief.x: 0.3"), "with variant 'replace_unknown'"),
     }
 
 
