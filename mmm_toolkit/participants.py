@@ -60,7 +60,7 @@ from mmm_toolkit.data.sessions import (
 )
 from mmm_toolkit.errors import ContextError, DataError, ParameterError
 from mmm_toolkit.protocol import Episode, PointKind, Protocol, RowKind, SessionPlan, expand_session
-from mmm_toolkit.simulate import SimulationResult, participant_maxima, simulate
+from mmm_toolkit.simulate import ModelState, SimulationResult, participant_maxima, simulate
 from mmm_toolkit.spec.model import ModelSpec
 
 EVENT_QUIT, EVENT_SKIP, EVENT_HELP = "quit", "skip", "help"
@@ -512,10 +512,9 @@ class _Context:
 class _SessionRun:
     """One session of a participant: the Respondent the environment talks to, and its records.
 
-    Each data point re-simulates the session so far from its initial state and keeps the last
-    step: the cost grows with the square of the points (a few thousand steps per session), and
-    the true states are then exactly those of one free run over the session's inputs, also for
-    inputs with keep_last access whose perception depends on earlier points.
+    Each data point takes one model step from the participant's :class:`ModelState`, so the
+    true states are exactly those of one free run over the session's inputs (keep_last
+    inputs included) at a cost linear in the points.
     """
 
     def __init__(self, context: _Context, plan: SessionPlan, rng: np.random.Generator) -> None:
@@ -523,10 +522,10 @@ class _SessionRun:
         self.model = context.truth.model
         self.plan = plan
         self.rng = rng
-        self.initial = context.truth.initial[plan.session]
-        self._state = dict(zip(self.model.slots, self.initial.tolist(), strict=True))
+        initial = context.truth.initial[plan.session]
+        self.model_state = ModelState.start(self.model, context.truth.normalization, initial)
+        self._state = dict(zip(self.model.slots, initial.tolist(), strict=True))
         self._finished = False
-        self.inputs: list[FloatArray] = []
         self.rows: list[dict[str, Any]] = []
         self.true_rows: list[dict[str, Any]] = []
         self.summary = SessionSummary(plan.session)
@@ -561,16 +560,10 @@ class _SessionRun:
         if self.episode is None or point.time < self.elapsed:
             raise ContextError(f"data point at {point.time:g} s is out of time order")
         self.elapsed = point.time
-        self.inputs.append(input_vector(self.model, point.inputs))
-        truth = self.context.truth
-        result = simulate(
-            self.model,
-            truth.theta,
-            np.array(self.inputs),
-            initial=self.initial,
-            normalization=truth.normalization,
-        )
+        inputs = input_vector(self.model, point.inputs)[None]
+        result = simulate(self.model, self.context.truth.theta, inputs, from_state=self.model_state)
         x = result.values[0, 0, -1]
+        self.model_state = self.model_state.after(self.model, inputs, x)
         active = result.actions[0, 0, -1]
         self._state = dict(zip(self.model.slots, x.tolist(), strict=True))
         actions = {a for a, on in zip(self.model.decision.action_ids, active, strict=True) if on}

@@ -7,7 +7,7 @@ steps; one kernel call evaluates them all.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
@@ -231,6 +231,65 @@ def reset_array(
     return values, mask
 
 
+@dataclass(frozen=True)
+class ModelState:
+    """Where a simulation stands between two steps, so that it can be continued.
+
+    x: every slot's value after the last step (or the initial values); held: per input, the
+    last captured real-life value of a keep_last input (0 before any capture, as perceive
+    holds it; other inputs 0); normalization: the divisors the run perceives with.
+    Continuing from the state after steps 1..k gives exactly the steps k+1.. of one run.
+    """
+
+    x: FloatArray
+    held: FloatArray
+    normalization: Mapping[str, float]
+
+    @classmethod
+    def start(
+        cls,
+        model: CompiledModel,
+        normalization: Mapping[str, float],
+        initial: FloatArray | None = None,
+    ) -> ModelState:
+        """Before the first step: `initial` slot values (default the model's)."""
+        x = model.initial_x if initial is None else np.asarray(initial, dtype=np.float64)
+        return cls(x.copy(), np.zeros(len(model.inputs.ids)), input_ids(model, normalization))
+
+    def perceive(self, model: CompiledModel, inputs: FloatArray) -> FloatArray:
+        """Perceived data of raw inputs (..., S, n_inputs) that follow this state."""
+        if not model.inputs.keep_last.any():
+            return perceive(model, inputs, self.normalization)
+        # A first row that captures the held values makes perceive hold them from step 1;
+        # other columns 0 (a value perceive accepts), and the row is dropped again.
+        head = np.broadcast_to(self.held, (*inputs.shape[:-2], 1, inputs.shape[-1])).copy()
+        flags = model.inputs.captured_by[model.inputs.keep_last]
+        head[..., flags[flags >= 0]] = 1.0
+        both = np.concatenate([head, inputs], axis=-2)
+        return perceive(model, both, self.normalization)[..., 1:, :]
+
+    def after(self, model: CompiledModel, inputs: FloatArray, x: FloatArray) -> ModelState:
+        """The state after the steps with raw `inputs` (S, n_inputs) that ended at slots `x`."""
+        raw = np.asarray(inputs, dtype=np.float64)
+        held = self.held.copy()
+        table = model.inputs
+        for column in np.flatnonzero(table.keep_last):
+            captured = ~np.isnan(raw[:, column])
+            if table.captured_by[column] >= 0:
+                captured &= np.nan_to_num(raw[:, table.captured_by[column]]) != 0
+            if captured.any():
+                held[column] = raw[np.flatnonzero(captured)[-1], column]
+        return ModelState(np.array(x, dtype=np.float64), held, self.normalization)
+
+    def with_values(self, model: CompiledModel, values: Mapping[str, float]) -> ModelState:
+        """The state with some states set (a reset from answers); NaN values keep the state's."""
+        x = self.x.copy()
+        for variable_id, value in values.items():
+            if not np.isnan(value):
+                x[model.slot(variable_id)] = float(value)
+        return replace(self, x=x)
+
+
 def simulate(
     model: CompiledModel,
     theta: FloatArray,
@@ -240,6 +299,7 @@ def simulate(
     reset_values: FloatArray | None = None,
     reset_mask: BoolArray | None = None,
     normalization: Mapping[str, float] | None = None,
+    from_state: ModelState | None = None,
 ) -> SimulationResult:
     """Free run(s) with optional resets.
 
@@ -248,10 +308,17 @@ def simulate(
     (S, n_slots)/(S,) or per run; NaN in reset_values keeps the model's value.
     normalization: divisor per normalized input; None = the maxima of `inputs` (the study's
     per-person rule), recorded in the result.
+    from_state: continue from where an earlier simulation stands (its slot values, held
+    inputs and normalization) instead of `initial` and `normalization`: the steps are then
+    those of one run over the earlier inputs and these.
     """
     batch = _theta_batch(model, theta)
     raw = np.asarray(inputs, dtype=np.float64)
     runs = raw[None] if raw.ndim == 2 else raw
+    if from_state is not None:
+        if initial is not None or normalization is not None:
+            raise ParameterError("give either from_state or initial and normalization, not both")
+        initial, normalization = from_state.x, from_state.normalization
     n_runs, n_steps = runs.shape[:2]
     start = np.broadcast_to(
         model.initial_x if initial is None else initial, (n_runs, len(model.slots))
@@ -264,7 +331,11 @@ def simulate(
     resets = np.broadcast_to(reset_values, (n_runs, n_steps, len(model.slots)))
     mask = np.broadcast_to(reset_mask, (n_runs, n_steps))
     norm = resolve_normalization(model, runs, normalization)
-    values = kernels.run(model, batch, perceive(model, runs, norm), start, resets, mask)
+    if from_state is None:
+        perceived = perceive(model, runs, norm)
+    else:
+        perceived = from_state.perceive(model, runs)
+    values = kernels.run(model, batch, perceived, start, resets, mask)
     intention_values, intentions, actions = decide(model, batch, values)
     return SimulationResult(model, values, intention_values, intentions, actions, norm)
 
