@@ -51,6 +51,7 @@ import pandas as pd
 import yaml
 
 from mmm_toolkit.compile.model import CompiledModel, FloatArray
+from mmm_toolkit.control.policies import PlanPolicy, Policy, RewardDecision, SessionView
 from mmm_toolkit.data.sessions import (
     DEFAULT_SCALE,
     RAW_SUFFIX,
@@ -133,11 +134,14 @@ class Environment(typing.Protocol):
         episode: Episode,
         respondent: Respondent,
         rng: np.random.Generator,
+        reward: RewardDecision | None = None,
     ) -> EpisodeOutcome:
         """Play one episode: report its data points in time order, react to the events.
 
         After ``skip`` the episode ends with its end point; after ``quit`` (``respondent.
         finished``) nothing more is reported; after ``help`` the context gives its help.
+        Before the end point, `reward` (if given) decides whether the episode is rewarded,
+        else ``episode.rewarded`` does; a skipped episode is never rewarded.
         """
         ...
 
@@ -480,7 +484,7 @@ class SessionSummary:
     session: int
     episodes: int = 0
     data_points: int = 0
-    ended_by: str = "plan"  # "plan" (all episodes played) or "quit"
+    ended_by: str = "plan"  # "plan" (the policy ended it: all episodes played) or "quit"
     skipped: list[int] = field(default_factory=list)
     rewarded: list[int] = field(default_factory=list)
     help_requests: int = 0
@@ -528,6 +532,7 @@ class _SessionRun:
         self._finished = False
         self.rows: list[dict[str, Any]] = []
         self.true_rows: list[dict[str, Any]] = []
+        self.episodes: list[Episode] = []
         self.summary = SessionSummary(plan.session)
         self.episode: Episode | None = None
         self.offset = 0.0  # session time at the start of the episode
@@ -541,10 +546,16 @@ class _SessionRun:
     def finished(self) -> bool:
         return self._finished
 
+    @property
+    def view(self) -> SessionView:
+        """The session so far, as the robot's policy sees it."""
+        return SessionView(self.plan.session, self.rows, self.episodes, self.offset + self.elapsed)
+
     def begin(self, episode: Episode) -> None:
         self.offset += self.elapsed
         self.elapsed = 0.0
         self.episode = episode
+        self.episodes.append(episode)
         self.summary.episodes += 1
 
     def end(self, outcome: EpisodeOutcome) -> None:
@@ -667,29 +678,82 @@ def _columns(context: _Context, rows: Sequence[Mapping[str, Any]]) -> list[str]:
     return [*REQUIRED_COLUMNS, "label", *inputs, *measured, *actions]
 
 
+def _play_session(
+    context: _Context, environment: Environment, plan: SessionPlan, policy: Policy, seed: int
+) -> _SessionRun:
+    """One session: the policy's episodes until it ends the session or the participant quits."""
+    session = plan.session
+    run = _SessionRun(context, plan, stream(seed, _ANSWERS, session))
+    while (episode := policy.next_episode(run.view)) is not None:
+        run.begin(episode)
+        rng = stream(seed, _EPISODE, session, episode.index)
+        decision = policy.reward_decision(run.view)
+        if decision is None:
+            run.end(environment.play_episode(plan, episode, run, rng))
+        else:
+            run.end(environment.play_episode(plan, episode, run, rng, reward=decision))
+        if run.finished:
+            break
+    return run
+
+
 def _play(
     context: _Context, environment: Environment, seed: int
 ) -> tuple[pd.DataFrame, pd.DataFrame, list[SessionSummary]]:
-    rows: list[dict[str, Any]] = []
-    true_rows: list[dict[str, Any]] = []
-    summaries = []
+    runs = []
     for spec in context.protocol.sessions:
-        session = spec.session
-        plan = expand_session(context.protocol, session, stream(seed, _PLAN, session))
-        run = _SessionRun(context, plan, stream(seed, _ANSWERS, session))
-        for episode in plan.episodes:
-            run.begin(episode)
-            rng = stream(seed, _EPISODE, session, episode.index)
-            run.end(environment.play_episode(plan, episode, run, rng))
-            if run.finished:
-                break
-        rows += run.rows
-        true_rows += run.true_rows
-        summaries.append(run.summary)
+        plan = expand_session(context.protocol, spec.session, stream(seed, _PLAN, spec.session))
+        runs.append(_play_session(context, environment, plan, PlanPolicy(plan), seed))
+    return _tables(context, runs)
+
+
+def _tables(
+    context: _Context, runs: Sequence[_SessionRun]
+) -> tuple[pd.DataFrame, pd.DataFrame, list[SessionSummary]]:
+    """The tidy sessions, the true states and the summaries of played sessions."""
+    rows = [row for run in runs for row in run.rows]
     if not rows:
         raise ContextError("the environment reported no data point in any session")
+    true_rows = [row for run in runs for row in run.true_rows]
     sessions = pd.DataFrame(rows, columns=_columns(context, rows))
-    return sessions, pd.DataFrame(true_rows), summaries
+    return sessions, pd.DataFrame(true_rows), [run.summary for run in runs]
+
+
+@dataclass(frozen=True)
+class PlayedSession:
+    """A session played by a policy with a simulated participant."""
+
+    sessions: pd.DataFrame  # the tidy session format
+    true_states: pd.DataFrame
+    summary: SessionSummary
+
+
+def play_with_policy(
+    truth: GroundTruth,
+    protocol: Protocol,
+    environment: Environment,
+    scales: Mapping[str, Scale],
+    policy: Policy,
+    *,
+    session: int,
+    participant: str,
+    seed: int,
+    answers: AnswerModel | None = None,
+    label: str = "",
+) -> PlayedSession:
+    """One session `session` of the participant `truth` with a robot following `policy`.
+
+    The protocol gives the data points, events and questionnaires (not the episodes); the
+    participant's normalization stays the truth's; the random streams are those of the
+    protocol's sessions, keyed by `seed` and `session`.
+    """
+    if session not in truth.initial:
+        raise DataError(f"the ground truth has no initial state for session {session}")
+    context = _Context(truth, protocol, scales, answers or AnswerModel(), participant, label)
+    plan = SessionPlan(session, (), protocol.data_points)
+    run = _play_session(context, environment, plan, policy, seed)
+    sessions, true_states, [summary] = _tables(context, [run])
+    return PlayedSession(sessions, true_states, summary)
 
 
 def _data_maxima(model: CompiledModel, sessions: pd.DataFrame) -> dict[str, float]:

@@ -235,6 +235,26 @@ control:
   candidates:
     input.puzzle_difficulty: [0, 1, 2, 3, 4, 5]
     input.reward_given: [false, true]
+  episode:
+    difficulty: input.puzzle_difficulty
+    reward: input.reward_given
+  prediction:
+    # The authors' synthetic start of the next puzzle, applied twice; time and wrong
+    # attempts from the person's regression of their training data on the difficulty.
+    start:
+      steps: 2
+      values: {input.n_hints: 0, input.nao_helping: 1, input.nao_offering_rewards: 1}
+      regression:
+        inputs: [input.time_to_solve, input.n_wrong_attempts]
+        regressor: input.puzzle_difficulty
+        kinds: [mid]
+    # The end of a predicted puzzle, for look-aheads over several puzzles.
+    end:
+      values: {input.nao_helping: 1, input.nao_offering_rewards: 1}
+      regression:
+        inputs: [input.n_hints, input.time_to_solve, input.n_wrong_attempts]
+        regressor: input.puzzle_difficulty
+        kinds: [end]
   objective:
     clip: [-1, 1]
     terms:
@@ -248,6 +268,13 @@ control:
     - {action: action.skip_puzzle, must_be: inactive, strength: hard}
     - {action: action.ask_easier_game, must_be: inactive, strength: soft}
     - {action: action.ask_harder_game, must_be: inactive, strength: soft}
+  # The authors reset their estimate at mid-puzzle questionnaires: puzzle 0, then after at
+  # least 3 puzzles or more than 150 s; the hidden reward belief is then set to -1.
+  resets:
+    at: [mid]
+    every_episodes: 3
+    every_seconds: 150
+    hidden: {belief.nao_offering_rewards: -1}
 
 identification:
   seed: 0

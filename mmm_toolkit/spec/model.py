@@ -336,6 +336,11 @@ class Objective(StrictModel):
         default_factory=dict, description="Variable id -> weight in the cost J."
     )
     clip: tuple[float, float] | None = Field(None, description="Clip each value before summing.")
+    step_weights: list[Annotated[float, Field(ge=0)]] | None = Field(
+        None,
+        description="Weight of the cost after each decision of a look-ahead over several "
+        "episodes, the next one first; default 1 each.",
+    )
 
 
 class Constraint(StrictModel):
@@ -344,14 +349,93 @@ class Constraint(StrictModel):
     strength: Literal["hard", "soft"] = "hard"
 
 
+class EpisodeControl(StrictModel):
+    """Which candidate inputs are the properties of a protocol's episode.
+
+    The controller decides at the end of every episode: the reward input's value rewards the
+    finished episode (its end point carries it), the difficulty input's value is the next
+    episode's difficulty.
+    """
+
+    difficulty: str | None = Field(None, description="Candidate input: the next difficulty.")
+    reward: str | None = Field(
+        None, description="Boolean candidate input: reward the finished episode."
+    )
+
+
+class InputRegression(StrictModel):
+    """Inputs a person will produce, predicted by a least-squares polynomial in one input.
+
+    Fitted per person on the training data points of the given kinds; predictions are
+    clipped to each input's declared range.
+    """
+
+    inputs: list[str] = Field(min_length=1, description="The predicted input ids.")
+    regressor: str = Field(description="The input they are regressed on (a candidate input).")
+    kinds: list[Literal["mid", "end", "timer"]] = Field(
+        ["mid"], min_length=1, description="Kinds of the training data points fitted."
+    )
+    degree: int = Field(1, ge=0, le=5, description="Degree of the polynomial.")
+
+
+class PredictedPoint(StrictModel):
+    """The inputs of a data point of an episode not yet played.
+
+    A candidate input takes the candidate's value, a regressed input its prediction, an
+    input in `values` that value; every other input is 0.
+    """
+
+    steps: int = Field(1, ge=1, description="Model steps taken with these inputs.")
+    values: dict[str, float] = Field(default_factory=dict, description="Input id -> value.")
+    regression: InputRegression | None = None
+
+
+class Prediction(StrictModel):
+    """How a candidate becomes the inputs of the look-ahead from the current state.
+
+    One decision: the finished episode's last inputs with the candidate's reward, then the
+    `start` of the next episode; each further decision of a longer look-ahead adds the `end`
+    of the episode before it, with that decision's reward, then the next `start`.
+    """
+
+    start: PredictedPoint = Field(default_factory=PredictedPoint)
+    end: PredictedPoint = Field(default_factory=PredictedPoint)
+
+
+class StateResets(StrictModel):
+    """When the controller sets its estimate to the person's answers.
+
+    At a data point of a kind in `at` with answers: the first one of a session, then when at
+    least `every_episodes` episodes or more than `every_seconds` seconds have passed since the
+    last reset. Answered states take their answers, `hidden` states the given values.
+    """
+
+    at: list[Literal["mid", "end", "timer"]] = Field(
+        default_factory=list, description="Kinds of data point that may reset; none: never."
+    )
+    every_episodes: int | None = Field(None, ge=1)
+    every_seconds: float | None = Field(None, ge=0)
+    hidden: dict[str, float] = Field(
+        default_factory=dict, description="Hidden state id -> its value after a reset."
+    )
+
+
 class Control(StrictModel):
-    """The controller's decision variables, objective and constraints."""
+    """The controller's decision variables, objective and constraints.
+
+    Candidates are every combination of the candidate values, the first input varying
+    slowest; ties in cost keep that order. Constraints are relaxed in this order when no
+    candidate meets them: first the soft ones, then the hard ones.
+    """
 
     candidates: dict[str, list[float | bool]] = Field(
         default_factory=dict, description="Input id -> the values the robot may choose."
     )
+    episode: EpisodeControl = Field(default_factory=EpisodeControl)
+    prediction: Prediction = Field(default_factory=Prediction)
     objective: Objective = Field(default_factory=Objective)
     constraints: list[Constraint] = Field(default_factory=list)
+    resets: StateResets = Field(default_factory=StateResets)
 
 
 class Identification(StrictModel):

@@ -585,6 +585,7 @@ def check_control(ctx: Context) -> Iterator[Problem]:
                 f"the objective uses the unknown '{variable_id}'",
                 f"correct the id{ctx.did_you_mean(variable_id)}",
             )
+    yield from _check_control_inputs(ctx)
     for index, constraint in enumerate(control.constraints):
         if constraint.action not in ctx.spec.decision.actions:
             path = ("control", "constraints", index, "action")
@@ -593,6 +594,43 @@ def check_control(ctx: Context) -> Iterator[Problem]:
                 path,
                 f"the constraint names '{constraint.action}', which is not an action",
                 "name an action under decision.actions",
+            )
+
+
+def _check_control_inputs(ctx: Context) -> Iterator[Problem]:
+    """The episode's inputs are candidates; predicted inputs are inputs; resets hit states."""
+    control = ctx.spec.control
+    choices = [(("episode", k), v) for k, v in control.episode.model_dump().items() if v]
+    for stage in ("start", "end"):
+        regression = getattr(control.prediction, stage).regression
+        if regression is not None:
+            choices.append((("prediction", stage, "regression", "regressor"), regression.regressor))
+    for where, input_id in choices:
+        if input_id not in control.candidates:
+            yield ctx.problem(
+                "control",
+                ("control", *where),
+                f"'{input_id}' is not one of the control candidates",
+                "name an input listed under control.candidates",
+            )
+    for stage in ("start", "end"):
+        point = getattr(control.prediction, stage)
+        named = [*point.values, *(point.regression.inputs if point.regression else [])]
+        for input_id in named:
+            if kind_of(input_id) is not Kind.INPUT or ctx.unknown(input_id):
+                yield ctx.problem(
+                    "control",
+                    ("control", "prediction", stage),
+                    f"'{input_id}' is not a declared input",
+                    f"predict inputs only{ctx.did_you_mean(input_id)}",
+                )
+    for state_id in control.resets.hidden:
+        if kind_of(state_id) not in STATE_KINDS or ctx.unknown(state_id):
+            yield ctx.problem(
+                "control",
+                ("control", "resets", "hidden", state_id),
+                f"'{state_id}' is not a declared state",
+                "name a belief, goal or emotion",
             )
 
 

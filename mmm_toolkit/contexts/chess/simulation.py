@@ -38,6 +38,7 @@ from importlib import resources
 import numpy as np
 
 from mmm_toolkit.contexts.chess.study_import import HALF_MOVES_BY_LEVEL, regular_mid_moves
+from mmm_toolkit.control.policies import RewardDecision
 from mmm_toolkit.errors import ContextError
 from mmm_toolkit.participants import (
     EVENT_HELP,
@@ -196,12 +197,14 @@ class _Puzzle:
         respondent: Respondent,
         draws: PuzzleDraws,
         performance: PerformanceModel,
+        reward: RewardDecision | None = None,
     ) -> None:
         self.rules = plan.data_points
         self.episode = episode
         self.respondent = respondent
         self.draws = draws
         self.performance = performance
+        self.reward = reward
         self.progress = PuzzleProgress(episode.difficulty, draws.moves)
         self.last_questionnaire = 0.0
         self.state = dict(respondent.state)
@@ -217,8 +220,7 @@ class _Puzzle:
             return EpisodeOutcome(skipped=stop.skipped)
         if not self.rules.end:
             return EpisodeOutcome()
-        self._report("end", self.progress.time, reward=self.episode.rewarded)
-        return EpisodeOutcome(rewarded=self.episode.rewarded)
+        return EpisodeOutcome(rewarded=self._finish(self.progress.time, skipped=False))
 
     def _move(self, move: int) -> None:
         level, draws, performance = self.episode.difficulty, self.draws, self.performance
@@ -244,10 +246,21 @@ class _Puzzle:
         if self.respondent.finished:
             raise _Stop(skipped=False)
         if EVENT_SKIP in response.events:
-            self._report("end", time + self.performance.skip_time(self.draws.skip), skipped=True)
+            self._finish(time + self.performance.skip_time(self.draws.skip), skipped=True)
             raise _Stop(skipped=True)
         if EVENT_HELP in response.events:
             self.progress.give_hint()
+
+    def _finish(self, time: float, skipped: bool) -> bool:
+        """The end point, rewarded as decided (never a skipped puzzle); returns the reward."""
+        self.progress.time = time
+        if self.reward is None:
+            rewarded = self.episode.rewarded and not skipped
+        else:
+            rewarded = self.reward(self.progress.inputs(skipped=skipped), not skipped)
+            rewarded = rewarded and not skipped
+        self._report("end", time, reward=rewarded, skipped=skipped)
+        return rewarded
 
     def _report(self, kind: PointKind, time: float, **flags: bool) -> Response:
         self.progress.time = time
@@ -269,9 +282,10 @@ class ChessEnvironment:
         episode: Episode,
         respondent: Respondent,
         rng: np.random.Generator,
+        reward: RewardDecision | None = None,
     ) -> EpisodeOutcome:
         draws = PuzzleDraws.draw(episode.difficulty, rng)
-        return _Puzzle(plan, episode, respondent, draws, self.performance).play()
+        return _Puzzle(plan, episode, respondent, draws, self.performance, reward).play()
 
 
 def environment() -> ChessEnvironment:

@@ -1,0 +1,1 @@
+"""Control: the robot's policies, the model-based controller and its baselines."""
