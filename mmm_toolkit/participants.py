@@ -134,15 +134,29 @@ class Environment(typing.Protocol):
         episode: Episode,
         respondent: Respondent,
         rng: np.random.Generator,
-        reward: RewardDecision | None = None,
     ) -> EpisodeOutcome:
         """Play one episode: report its data points in time order, react to the events.
 
         After ``skip`` the episode ends with its end point; after ``quit`` (``respondent.
         finished``) nothing more is reported; after ``help`` the context gives its help.
-        Before the end point, `reward` (if given) decides whether the episode is rewarded,
-        else ``episode.rewarded`` does; a skipped episode is never rewarded.
+        The episode is rewarded as ``episode.rewarded`` says, unless it is skipped.
         """
+        ...
+
+
+class ClosedLoopEnvironment(Environment, typing.Protocol):
+    """An environment whose rewards a robot decides during the episode."""
+
+    def play_episode(
+        self,
+        plan: SessionPlan,
+        episode: Episode,
+        respondent: Respondent,
+        rng: np.random.Generator,
+        reward: RewardDecision | None = None,
+    ) -> EpisodeOutcome:
+        """As :meth:`Environment.play_episode`; before the end point, `reward` (if given)
+        decides whether the episode is rewarded; a skipped episode never is."""
         ...
 
 
@@ -679,7 +693,11 @@ def _columns(context: _Context, rows: Sequence[Mapping[str, Any]]) -> list[str]:
 
 
 def _play_session(
-    context: _Context, environment: Environment, plan: SessionPlan, policy: Policy, seed: int
+    context: _Context,
+    environment: Environment | ClosedLoopEnvironment,
+    plan: SessionPlan,
+    policy: Policy,
+    seed: int,
 ) -> _SessionRun:
     """One session: the policy's episodes until it ends the session or the participant quits."""
     session = plan.session
@@ -689,9 +707,11 @@ def _play_session(
         rng = stream(seed, _EPISODE, session, episode.index)
         decision = policy.reward_decision(run.view)
         if decision is None:
-            run.end(environment.play_episode(plan, episode, run, rng))
-        else:
-            run.end(environment.play_episode(plan, episode, run, rng, reward=decision))
+            outcome = environment.play_episode(plan, episode, run, rng)
+        else:  # only play_with_policy's policies decide, and it takes a closed-loop one
+            closed_loop = typing.cast(ClosedLoopEnvironment, environment)
+            outcome = closed_loop.play_episode(plan, episode, run, rng, reward=decision)
+        run.end(outcome)
         if run.finished:
             break
     return run
@@ -731,7 +751,7 @@ class PlayedSession:
 def play_with_policy(
     truth: GroundTruth,
     protocol: Protocol,
-    environment: Environment,
+    environment: ClosedLoopEnvironment,
     scales: Mapping[str, Scale],
     policy: Policy,
     *,

@@ -600,7 +600,9 @@ def check_control(ctx: Context) -> Iterator[Problem]:
 def _check_control_inputs(ctx: Context) -> Iterator[Problem]:
     """The episode's inputs are candidates; predicted inputs are inputs; resets hit states."""
     control = ctx.spec.control
-    choices = [(("episode", k), v) for k, v in control.episode.model_dump().items() if v]
+    choices: list[tuple[tuple[str, ...], str]] = [
+        (("episode", k), v) for k, v in control.episode.model_dump().items() if v
+    ]
     for stage in ("start", "end"):
         regression = getattr(control.prediction, stage).regression
         if regression is not None:
