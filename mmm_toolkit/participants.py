@@ -39,6 +39,7 @@ only where the normalization changes the course of the session.
 
 from __future__ import annotations
 
+import inspect
 import math
 import typing
 from collections.abc import Mapping, Sequence
@@ -158,6 +159,16 @@ class ClosedLoopEnvironment(Environment, typing.Protocol):
         """As :meth:`Environment.play_episode`; before the end point, `reward` (if given)
         decides whether the episode is rewarded; a skipped episode never is."""
         ...
+
+
+def closed_loop(environment: Environment) -> ClosedLoopEnvironment:
+    """The environment as a closed-loop one; ContextError if it cannot take reward decisions."""
+    if "reward" not in inspect.signature(environment.play_episode).parameters:
+        raise ContextError(
+            f"the environment {type(environment).__name__} cannot let a robot decide rewards "
+            "(its play_episode has no `reward` parameter)"
+        )
+    return typing.cast(ClosedLoopEnvironment, environment)
 
 
 # --- answers -------------------------------------------------------------------------------------
@@ -482,12 +493,29 @@ def draw_ground_truth(
 def _initial_states(
     model: CompiledModel, protocol: Protocol, rule: DrawRule, rng: np.random.Generator
 ) -> dict[int, FloatArray]:
-    initial = {}
-    for spec in protocol.sessions:
-        x = model.initial_x.copy()
-        x[model.measured_slots] = rng.uniform(*rule.initial_range, size=len(model.measured_slots))
-        initial[spec.session] = x
-    return initial
+    return {spec.session: _initial_state(model, rule, rng) for spec in protocol.sessions}
+
+
+def _initial_state(model: CompiledModel, rule: DrawRule, rng: np.random.Generator) -> FloatArray:
+    """Step 3 of the draw rule for one session."""
+    x = model.initial_x.copy()
+    x[model.measured_slots] = rng.uniform(*rule.initial_range, size=len(model.measured_slots))
+    return x
+
+
+def with_session(
+    truth: GroundTruth, session: int, seed: int, rule: DrawRule | None = None
+) -> GroundTruth:
+    """The truth with an initial state for a further `session` (e.g. a controlled one).
+
+    Drawn by step 3 of the draw rule from its own stream (seed, session), so it is the same
+    whatever the robot does; a session the truth has keeps its state.
+    """
+    if session in truth.initial:
+        return truth
+    rng = stream(seed, _INITIAL, session)
+    state = _initial_state(truth.model, rule or DrawRule(), rng)
+    return replace(truth, initial={**truth.initial, session: state})
 
 
 # --- playing a session ---------------------------------------------------------------------------
@@ -563,7 +591,10 @@ class _SessionRun:
     @property
     def view(self) -> SessionView:
         """The session so far, as the robot's policy sees it."""
-        return SessionView(self.plan.session, self.rows, self.episodes, self.offset + self.elapsed)
+        return SessionView(self.plan.session, self.rows, self.episodes, self._time)
+
+    def _time(self) -> float:
+        return self.offset + self.elapsed
 
     def begin(self, episode: Episode) -> None:
         self.offset += self.elapsed
@@ -875,11 +906,13 @@ def write_participant(
 
 
 def read_truth(directory: str | Path, model: CompiledModel) -> GroundTruth:
-    """The ground truth written by :func:`write_participant` into `directory`, for `model`."""
+    """The ground truth written by :func:`write_participant` into `directory` (or the file
+    itself), for `model`."""
     from mmm_toolkit.files import read_parameter_file
     from mmm_toolkit.simulate import state_vector
 
-    path = Path(directory) / TRUTH_FILE
+    path = Path(directory)
+    path = path if path.is_file() else path / TRUTH_FILE
     theta = model.parameter_vector(read_parameter_file(path))
     try:
         document = yaml.safe_load(path.read_text(encoding="utf-8"))

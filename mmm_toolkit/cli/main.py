@@ -20,6 +20,7 @@ COMMAND_MODULES = (
     "mmm_toolkit.cli.session_commands",  # adds `play` to the chess group: after chess_commands
     "mmm_toolkit.cli.data_commands",
     "mmm_toolkit.cli.cohort_commands",
+    "mmm_toolkit.cli.control_commands",
 )
 
 Handler = Callable[[argparse.Namespace], int]

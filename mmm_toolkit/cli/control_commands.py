@@ -1,0 +1,209 @@
+"""`mmm control`: a session in which the robot follows a controller or a baseline."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+from importlib import import_module
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from mmm_toolkit import __version__
+from mmm_toolkit.control.problem import ControlProblem
+from mmm_toolkit.errors import ContextError
+
+if TYPE_CHECKING:
+    from mmm_toolkit.api import LoadedModel
+    from mmm_toolkit.control.policies import Policy
+    from mmm_toolkit.control.session import ControlSessionFile, Fit
+    from mmm_toolkit.participants import ClosedLoopEnvironment
+    from mmm_toolkit.protocol import Protocol
+
+    Subparsers = argparse._SubParsersAction[argparse.ArgumentParser]
+
+
+def register(subparsers: Subparsers) -> None:
+    """Add `control`."""
+    parser = subparsers.add_parser(
+        "control",
+        help="run a session in which the robot follows a controller (or a baseline)",
+        description="A controlled session (the study's session 3) with a simulated participant "
+        "(--truth) or a person in the terminal (--live). The model-based controller uses the "
+        "fit in DIR (its fit.json: variants, parameters, normalization, training data). "
+        "Writes OUT/sessions.csv (tidy data), OUT/decisions.csv, OUT/control.yaml and, when "
+        "simulated, OUT/true_states.csv.",
+    )
+    parser.add_argument("file", help="model file (YAML), as given to mmm fit")
+    parser.add_argument("--fitted", required=True, type=Path, metavar="DIR", help="mmm fit -o DIR")
+    parser.add_argument(
+        "--controller",
+        choices=("mbc", "rule", "random", "protocol"),
+        default="mbc",
+        help="mbc (default): model-based; rule: the authors' rule-based robot; random: "
+        "uniform over the candidates; protocol: the training protocol's plan",
+    )
+    parser.add_argument("--horizon", type=_positive, default=1, metavar="N")
+    parser.add_argument("--beam", type=_positive, default=64, metavar="W")
+    parser.add_argument(
+        "--robust",
+        choices=("mean", "worst"),
+        help="score over the fit's ensemble of parameter sets (default: the best fit only)",
+    )
+    who = parser.add_mutually_exclusive_group(required=True)
+    who.add_argument("--truth", type=Path, metavar="TRUTH.yaml", help="a simulated participant")
+    who.add_argument("--live", action="store_true", help="a person in the terminal")
+    parser.add_argument("--robot", choices=("console", "naoqi"), help="robot adapter")
+    parser.add_argument("--seed", type=_seed, default=0, metavar="S", help="policy seed (0)")
+    parser.add_argument("--participant", default="p01", help="participant id (--live)")
+    parser.add_argument("--session-file", type=Path, metavar="F.yaml", help="session limits")
+    parser.add_argument("-o", "--output", required=True, type=Path, metavar="OUT")
+    parser.set_defaults(func=run_control)
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {text}")
+    return value
+
+
+def _seed(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a seed >= 0, got {text}")
+    return value
+
+
+def run_control(args: argparse.Namespace) -> int:
+    from mmm_toolkit.api import load_model
+    from mmm_toolkit.cli.cohort_commands import load_context
+    from mmm_toolkit.control.session import PolicySettings, make_policy, read_fit
+    from mmm_toolkit.control.session import read_session_file as read_file
+    from mmm_toolkit.participants import closed_loop
+
+    fit = read_fit(args.fitted)
+    loaded = load_model(args.file, fit.variants)
+    context = loaded.spec.model.context
+    if not context:
+        raise ContextError(f"{args.file}: the model names no model.context")
+    environment, protocol = load_context(context)
+    session, source = read_file(args.session_file, context)
+    settings = PolicySettings(args.controller, args.horizon, args.robust, args.beam, args.seed)
+    policy, problem = make_policy(loaded, fit, settings, session, protocol)
+    if args.robot:
+        policy = _with_robot(policy, problem, args.robot)
+    meta: dict[str, Any] = {
+        "tool": f"mmm-toolkit {__version__}",
+        "model": str(args.file),
+        "variants": list(fit.variants),
+        "fitted": str(args.fitted),
+        "controller": args.controller,
+        "horizon": args.horizon,
+        "beam": args.beam,
+        "robust": args.robust or "none (the best fit)",
+        "seed": args.seed,
+        "session": session.session,
+        "session_file": source,
+        "robot": args.robot or "none",
+    }
+    started = time.perf_counter()
+    if args.live:
+        return _live(args, loaded, policy, problem, session, meta)
+    run = _Run(args, fit, policy, problem, session, closed_loop(environment), protocol, meta)
+    return _simulated(run, started)
+
+
+def _with_robot(policy: Policy, problem: ControlProblem, name: str) -> Policy:
+    from mmm_toolkit.control.embodied import RobotPolicy
+
+    try:  # the adapters come from the `robots` branch
+        robots = import_module("mmm_toolkit.control.robots")
+    except ImportError:
+        raise ContextError(
+            "the robot adapters (mmm_toolkit/control/robots.py) are not installed in this build"
+        ) from None
+    return RobotPolicy(policy, problem, robots.make_robot(name, log=print))
+
+
+@dataclass(frozen=True)
+class _Run:
+    """What a simulated session needs."""
+
+    args: argparse.Namespace
+    fit: Fit
+    policy: Policy
+    problem: ControlProblem
+    session: ControlSessionFile
+    environment: ClosedLoopEnvironment
+    protocol: Protocol
+    meta: dict[str, Any]
+
+
+def _simulated(run: _Run, started: float) -> int:
+    from mmm_toolkit.api import load_model
+    from mmm_toolkit.control.session import decision_table, true_cost, write_outputs
+    from mmm_toolkit.participants import answer_scales, play_with_policy, read_truth, with_session
+
+    args, number = run.args, run.session.session
+    document = _truth_document(args.truth)
+    truth_model = load_model(args.file, document.get("variants", list(run.fit.variants)))
+    model = truth_model.compile()
+    seed = int(document.get("seed", 0))
+    truth = with_session(read_truth(args.truth, model), number, seed)
+    played = play_with_policy(
+        truth,
+        run.protocol,
+        run.environment,
+        answer_scales(truth_model.spec, model),
+        run.policy,
+        session=number,
+        participant=str(document.get("participant", "sim")),
+        seed=seed,
+        label=f"control:{args.controller}:{args.seed}",
+    )
+    decisions = decision_table(run.problem, getattr(run.policy, "decisions", []))
+    objective = ControlProblem.from_spec(truth_model.spec, model)
+    meta = run.meta | {
+        "truth": str(args.truth),
+        "participant_seed": seed,
+        "initial_state": dict(zip(model.slots, truth.initial[number].tolist(), strict=True)),
+        "summary": {
+            **played.summary.as_dict(),
+            "mean_true_cost": true_cost(objective, played.true_states),
+            "decisions": int(decisions["decision"].nunique()) if len(decisions) else 0,
+            "seconds": round(time.perf_counter() - started, 3),
+        },
+    }
+    write_outputs(args.output, played.sessions, played.true_states, decisions, meta)
+    s = meta["summary"]
+    print(
+        f"{args.output}: {args.controller}, {s['episodes']} episodes, {s['data_points']} data "
+        f"points, ended by {s['ended_by']}, mean true cost {s['mean_true_cost']:.4f}"
+    )
+    return 0
+
+
+def _truth_document(path: Path) -> dict[str, Any]:
+    import yaml
+
+    from mmm_toolkit.errors import DataError
+
+    try:
+        document = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as error:
+        raise DataError(f"{path}: cannot read the ground truth: {error}") from error
+    if not isinstance(document, dict):
+        raise DataError(f"{path}: not a ground truth file (truth.yaml of mmm simulate-cohort)")
+    return document
+
+
+def _live(
+    args: argparse.Namespace,
+    loaded: LoadedModel,
+    policy: Policy,
+    problem: ControlProblem,
+    session: ControlSessionFile,
+    meta: dict[str, Any],
+) -> int:
+    raise ContextError("--live is not available yet")
