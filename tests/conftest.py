@@ -5,7 +5,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pytest
+
+from mmm_toolkit.api import LoadedModel, load_model
+from mmm_toolkit.participants import DrawRule, draw_candidates
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 SHIPPED_MODEL = REPO_ROOT / "models" / "chess_nao.yaml"
@@ -114,3 +118,16 @@ def line_of(text: str, needle: str, occurrence: int = 1) -> int:
     for _ in range(occurrence):
         index = text.index(needle, index + 1)
     return text[:index].count("\n") + 1
+
+
+@pytest.fixture(scope="session")
+def chess() -> LoadedModel:
+    """The shipped model with the variants of the study's session 3."""
+    return load_model(SHIPPED_MODEL, ("simplified", "bias_bored"))
+
+
+@pytest.fixture(scope="session")
+def theta(chess: LoadedModel) -> np.ndarray:
+    """A parameter set of `chess` by the draw rule, thresholds at their nominal values."""
+    model = chess.compile()
+    return np.asarray(draw_candidates(model, DrawRule(), np.random.default_rng(4), 1)[0])
