@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 from mmm_toolkit import __version__
 from mmm_toolkit.control.problem import ControlProblem
-from mmm_toolkit.errors import ContextError
+from mmm_toolkit.errors import ContextError, OutputError
 
 if TYPE_CHECKING:
     from mmm_toolkit.api import LoadedModel
@@ -206,4 +206,32 @@ def _live(
     session: ControlSessionFile,
     meta: dict[str, Any],
 ) -> int:
-    raise ContextError("--live is not available yet")
+    """A person in the context's terminal session (``contexts.<name>.terminal``)."""
+    from mmm_toolkit.cli.cohort_commands import load_context
+    from mmm_toolkit.control.session import SESSIONS_FILE, decision_table, write_decisions
+
+    context = str(loaded.spec.model.context)
+    try:
+        terminal = import_module(f"mmm_toolkit.contexts.{context}.terminal")
+    except ModuleNotFoundError:
+        raise ContextError(f"context '{context}' has no live terminal session") from None
+    out: Path = args.output
+    sessions = out / SESSIONS_FILE
+    if sessions.exists():
+        raise OutputError(f"{sessions} exists; choose another output folder")
+    out.mkdir(parents=True, exist_ok=True)
+    _, protocol = load_context(context)
+    outcome, rows = terminal.controlled_session(
+        loaded.spec,
+        protocol,
+        policy,
+        participant=args.participant,
+        session=session.session,
+        out=sessions,
+        seed=args.seed,
+    )
+    decisions = decision_table(problem, getattr(policy, "decisions", []))
+    meta |= {"participant": args.participant, "outcome": str(outcome), "rows": rows}
+    write_decisions(out, decisions, meta)
+    print(f"{out}: {rows} rows, {decisions['decision'].nunique()} decisions, {outcome}")
+    return 0

@@ -226,18 +226,25 @@ def true_cost(problem: ControlProblem, true_states: pd.DataFrame) -> float:
 def write_outputs(
     folder: Path,
     sessions: pd.DataFrame,
-    true_states: pd.DataFrame | None,
+    true_states: pd.DataFrame,
     decisions: pd.DataFrame,
     meta: Mapping[str, Any],
 ) -> None:
-    """sessions.csv, true_states.csv (when simulated), decisions.csv and control.yaml."""
-    from mmm_toolkit.files import write_yaml
-
+    """A simulated session: sessions.csv, true_states.csv, decisions.csv and control.yaml."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
         write_sessions(sessions, folder / SESSIONS_FILE)
-        if true_states is not None:
-            true_states.to_csv(folder / TRUE_STATES_FILE, index=False, float_format="%.17g")
+        true_states.to_csv(folder / TRUE_STATES_FILE, index=False, float_format="%.17g")
+    except OSError as error:
+        raise DataError(f"{folder}: cannot write: {error}") from error
+    write_decisions(folder, decisions, meta)
+
+
+def write_decisions(folder: Path, decisions: pd.DataFrame, meta: Mapping[str, Any]) -> None:
+    """decisions.csv and control.yaml (a live session writes its sessions.csv as it goes)."""
+    from mmm_toolkit.files import write_yaml
+
+    try:
         decisions.to_csv(folder / DECISIONS_FILE, index=False, float_format="%.17g")
         write_yaml(
             folder / "control.yaml", dict(meta), header="A controlled session (mmm control)."

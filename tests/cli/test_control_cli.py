@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 from typing import Any
@@ -158,3 +159,32 @@ def test_errors_are_one_line(
     )
     err = capsys.readouterr().err
     assert code != 0 and "not a fit" in err
+
+
+def test_a_live_session_with_a_person_in_the_terminal(
+    person: tuple[Path, Path],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """A person who skips two puzzles, answering 5 to everything, then the input ends."""
+    _, fitted = person
+    script = ("skip\n" + "5\n" * 7) * 2
+    monkeypatch.setattr("sys.stdin", io.StringIO(script))
+    for controller in ("mbc", "rule"):
+        out = tmp_path / controller
+        arguments = ["control", str(MODEL), "--fitted", str(fitted), "--live"]
+        assert main([*arguments, "--controller", controller, "-o", str(out)]) == 0
+        monkeypatch.setattr("sys.stdin", io.StringIO(script))
+        rows = load_sessions(out / "sessions.csv")
+        assert list(rows["kind"]) == ["end", "end", "quit"]
+        assert list(rows["input.skipped_puzzle"][:2]) == [1, 1]
+        assert not rows["input.reward_given"][:2].any()  # never after a skip
+        decisions = pd.read_csv(out / "decisions.csv")
+        chosen = decisions[decisions["chosen"]]
+        levels = chosen["input.puzzle_difficulty"].tolist()
+        assert list(rows["input.puzzle_difficulty"][:2]) == levels[:2]
+        if controller == "rule":
+            assert levels[:2] == [5, 5]  # the first 350 s
+        assert "end_of_input" in _yaml(out / "control.yaml")["outcome"]
+    assert "Puzzle 2 (level" in capsys.readouterr().out

@@ -32,6 +32,7 @@ import os
 import re
 import select
 import sys
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
@@ -51,6 +52,7 @@ from mmm_toolkit.contexts.chess.study_import import (
     VARIABLE_IDS,
     regular_mid_moves,
 )
+from mmm_toolkit.control.policies import Policy, SessionView
 from mmm_toolkit.data.sessions import RAW_SUFFIX, REQUIRED_COLUMNS, Scale
 from mmm_toolkit.errors import DataError
 from mmm_toolkit.protocol import Episode, RowKind, load_protocol
@@ -443,6 +445,8 @@ class SessionSettings:
     offering_rewards: bool = True
     resume: Resume = Resume()
     unicode: bool = False
+    # A robot's policy chooses the puzzles and rewards instead of `episodes` (mmm control).
+    policy: Policy | None = None
 
 
 class _Stop(Exception):
@@ -473,6 +477,9 @@ class ChessSession:
         self._run: PuzzleRun | None = None
         self._closed = False  # a quit row has been written
         self._index = settings.resume.next_index
+        self._rows: list[dict[str, object]] = []
+        self._episodes: list[Episode] = []
+        self._view = SessionView(settings.session, self._rows, self._episodes, self._session_time)
 
     # -- the session --
 
@@ -488,7 +495,8 @@ class ChessSession:
     def _play(self) -> SessionOutcome:
         episodes = self.settings.episodes
         self._console.say(f"Type a move, or one of: {', '.join(c for c, _ in COMMANDS[1:])}.")
-        for episode in episodes[self.settings.resume.next_puzzle :]:
+        for episode in self._planned():
+            self._episodes.append(episode)
             puzzle = self._draw(episode)
             if puzzle is None:
                 return SessionOutcome.OUT_OF_PUZZLES
@@ -498,6 +506,15 @@ class ChessSession:
                 return SessionOutcome.QUIT
         self._console.nao("That was the last puzzle of this session. Thank you for playing!")
         return SessionOutcome.COMPLETED
+
+    def _planned(self) -> Iterator[Episode]:
+        """The plan's episodes from the resume point, or the policy's one by one."""
+        policy = self.settings.policy
+        if policy is None:
+            yield from self.settings.episodes[self.settings.resume.next_puzzle :]
+            return
+        while (episode := policy.next_episode(self._view)) is not None:
+            yield episode
 
     def _draw(self, episode: Episode) -> Puzzle | None:
         if self._pool.remaining(episode.difficulty) == 0:
@@ -531,9 +548,8 @@ class ChessSession:
 
     def _play_puzzle(self, run: PuzzleRun, total: int) -> None:
         self._console.say("")
-        self._console.say(
-            f"=== Puzzle {run.counter + 1} of {total} (level {run.episode.difficulty}) ==="
-        )
+        of = f" of {total}" if self.settings.policy is None else ""
+        self._console.say(f"=== Puzzle {run.counter + 1}{of} (level {run.episode.difficulty}) ===")
         setup = run.puzzle.board_at(0)
         opponent = color_name(setup.turn)
         self._console.say(
@@ -618,7 +634,7 @@ class ChessSession:
         self._console.nao(f"{text} (hint {progress.n_hints} in this puzzle)")
 
     def _end(self, run: PuzzleRun, skipped: bool) -> None:
-        reward = run.episode.rewarded and not skipped
+        reward = self._rewarded(run, skipped)
         if not skipped:
             self._console.nao("Well done, you solved it!")
         if reward:
@@ -626,6 +642,17 @@ class ChessSession:
         if self.settings.end_points:
             self._point(run, "end", reward=reward, skipped=skipped)
         self._run = None
+
+    def _rewarded(self, run: PuzzleRun, skipped: bool) -> bool:
+        """As the plan says, or as the policy decides now (never a skipped puzzle)."""
+        decide = (
+            None
+            if self.settings.policy is None
+            else self.settings.policy.reward_decision(self._view)
+        )
+        if decide is None:
+            return run.episode.rewarded and not skipped
+        return decide(self._inputs(run, skipped=skipped), not skipped) and not skipped
 
     def _quit(self, run: PuzzleRun) -> None:
         self._console.nao("Okay, we stop here. A few last questions first.")
@@ -733,6 +760,7 @@ class ChessSession:
             **answers,
         }
         self._writer.write(row)
+        self._rows.append(row)
         self._index += 1
 
 
@@ -858,3 +886,54 @@ class SessionRecord:
         temporary = self.path.with_name(self.path.name + ".tmp")
         temporary.write_text(yaml.safe_dump(self.meta, sort_keys=False), encoding="utf-8")
         os.replace(temporary, self.path)
+
+
+# --- a controlled session (mmm control --live) ------------------------------------------------
+
+
+def controlled_session(
+    spec: ModelSpec,
+    protocol: StudyProtocol,
+    policy: Policy,
+    *,
+    participant: str,
+    session: int,
+    out: Path,
+    seed: int,
+    console: Console | None = None,
+    clock: Clock | None = None,
+) -> tuple[SessionOutcome, int]:
+    """A live session whose puzzles and rewards `policy` chooses; (outcome, rows written).
+
+    The protocol gives the questionnaires and data points; the puzzles are the shipped ones,
+    drawn with `seed`.
+    """
+    from mmm_toolkit.contexts.chess.puzzles import shipped_puzzles
+
+    questionnaires = build_questionnaires(spec, protocol)
+    rules = protocol.data_points
+    settings = SessionSettings(
+        participant=participant,
+        session=session,
+        episodes=(),
+        questionnaires=questionnaires,
+        timer_seconds=rules.timer_seconds,
+        mid_points=rules.mid,
+        end_points=rules.end,
+        policy=policy,
+    )
+    pool = PuzzlePool(shipped_puzzles().puzzles)
+    writer = RowWriter(out, session_columns(questionnaires))
+    try:
+        chess_session = ChessSession(
+            settings,
+            pool,
+            np.random.default_rng(seed),
+            console or default_console(),
+            writer,
+            clock or time.monotonic,
+        )
+        outcome = chess_session.run()
+    finally:
+        writer.close()
+    return outcome, writer.rows_written
