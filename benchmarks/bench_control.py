@@ -16,12 +16,11 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from bench_simulate import _best_of
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.control.controller import Controller, Search
@@ -40,18 +39,6 @@ FINISHED = {
     "input.nao_helping": 1.0,
     "input.nao_offering_rewards": 1.0,
 }
-
-
-def _best_of(function: Callable[[], object], repeats: int, number: int) -> float:
-    """Best mean seconds per call over `repeats` rounds of `number` calls (after a warm-up)."""
-    function()
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(number):
-            function()
-        best = min(best, (time.perf_counter() - start) / number)
-    return best
 
 
 def _training() -> pd.DataFrame:

@@ -13,7 +13,9 @@ boredom. The participant's random streams are the same for every controller.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -31,10 +33,16 @@ MODEL = Path(__file__).resolve().parents[1] / "models" / "chess_nao.yaml"
 VARIANTS = ["simplified", "bias_bored"]
 
 
+def _quiet(arguments: list[str]) -> int:
+    """`mmm` in this process, its output on stderr (stdout carries the result)."""
+    with contextlib.redirect_stdout(sys.stderr):
+        return main(arguments)
+
+
 def _session(folder: Path, fitted: Path, out: Path, *options: str) -> dict[str, Any]:
     arguments = ["control", str(MODEL), "--fitted", str(fitted)]
     arguments += ["--truth", str(folder / "truth.yaml"), "-o", str(out), *options]
-    if main(arguments) != 0:
+    if _quiet(arguments) != 0:
         raise SystemExit(f"mmm control failed for {folder.name}")
     summary = yaml.safe_load((out / "control.yaml").read_text(encoding="utf-8"))["summary"]
     states = pd.read_csv(out / "true_states.csv")
@@ -50,7 +58,7 @@ def evaluate(participants: int, seed: int, horizons: list[int], work: Path) -> d
     cohort = work / "cohort"
     variants = [a for v in VARIANTS for a in ("--variant", v)]
     arguments = ["simulate-cohort", str(MODEL), *variants, "--participants", str(participants)]
-    assert main([*arguments, "--seed", str(seed), "-o", str(cohort)]) == 0
+    assert _quiet([*arguments, "--seed", str(seed), "-o", str(cohort)]) == 0
     model = load_model(MODEL, VARIANTS).compile()
     rows = []
     for folder in sorted(p for p in cohort.iterdir() if p.is_dir()):

@@ -39,8 +39,10 @@ def register(subparsers: Subparsers) -> None:
     parser.add_argument(
         "--variant", action="append", default=[], metavar="V", help="variant (repeatable)"
     )
-    parser.add_argument("--participants", required=True, type=_count, metavar="N")
-    parser.add_argument("--seed", required=True, type=_seed, metavar="S", help="cohort seed >= 0")
+    parser.add_argument("--participants", required=True, type=count_argument, metavar="N")
+    parser.add_argument(
+        "--seed", required=True, type=seed_argument, metavar="S", help="cohort seed >= 0"
+    )
     parser.add_argument("-o", "--output", required=True, type=Path, metavar="DIR")
     parser.add_argument(
         "--protocol", type=Path, metavar="P.yaml", help="protocol file (default: the context's)"
@@ -63,14 +65,16 @@ def register(subparsers: Subparsers) -> None:
     parser.set_defaults(func=run_simulate_cohort)
 
 
-def _count(text: str) -> int:
+def count_argument(text: str) -> int:
+    """An argparse type: a whole number >= 1."""
     value = int(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a count >= 1, got {text}")
     return value
 
 
-def _seed(text: str) -> int:
+def seed_argument(text: str) -> int:
+    """An argparse type: a seed >= 0."""
     value = int(text)
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected a seed >= 0, got {text}")

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mmm_toolkit import __version__
+from mmm_toolkit.cli.cohort_commands import count_argument, load_context, seed_argument
 from mmm_toolkit.control.problem import ControlProblem
 from mmm_toolkit.errors import ContextError, OutputError
 
@@ -43,8 +44,8 @@ def register(subparsers: Subparsers) -> None:
         help="mbc (default): model-based; rule: the authors' rule-based robot; random: "
         "uniform over the candidates; protocol: the training protocol's plan",
     )
-    parser.add_argument("--horizon", type=_positive, default=1, metavar="N")
-    parser.add_argument("--beam", type=_positive, default=64, metavar="W")
+    parser.add_argument("--horizon", type=count_argument, default=1, metavar="N")
+    parser.add_argument("--beam", type=count_argument, default=64, metavar="W")
     parser.add_argument(
         "--robust",
         choices=("mean", "worst"),
@@ -54,30 +55,17 @@ def register(subparsers: Subparsers) -> None:
     who.add_argument("--truth", type=Path, metavar="TRUTH.yaml", help="a simulated participant")
     who.add_argument("--live", action="store_true", help="a person in the terminal")
     parser.add_argument("--robot", choices=("console", "naoqi"), help="robot adapter")
-    parser.add_argument("--seed", type=_seed, default=0, metavar="S", help="policy seed (0)")
+    parser.add_argument(
+        "--seed", type=seed_argument, default=0, metavar="S", help="policy seed (0)"
+    )
     parser.add_argument("--participant", default="p01", help="participant id (--live)")
     parser.add_argument("--session-file", type=Path, metavar="F.yaml", help="session limits")
     parser.add_argument("-o", "--output", required=True, type=Path, metavar="OUT")
     parser.set_defaults(func=run_control)
 
 
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {text}")
-    return value
-
-
-def _seed(text: str) -> int:
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a seed >= 0, got {text}")
-    return value
-
-
 def run_control(args: argparse.Namespace) -> int:
     from mmm_toolkit.api import load_model
-    from mmm_toolkit.cli.cohort_commands import load_context
     from mmm_toolkit.control.session import PolicySettings, make_policy, read_fit
     from mmm_toolkit.control.session import read_session_file as read_file
     from mmm_toolkit.participants import closed_loop
@@ -207,7 +195,6 @@ def _live(
     meta: dict[str, Any],
 ) -> int:
     """A person in the context's terminal session (``contexts.<name>.terminal``)."""
-    from mmm_toolkit.cli.cohort_commands import load_context
     from mmm_toolkit.control.session import SESSIONS_FILE, decision_table, write_decisions
 
     context = str(loaded.spec.model.context)

@@ -130,33 +130,12 @@ def test_errors_are_one_line(
     person: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     truth, _ = person
-    code = main(
-        [
-            "control",
-            str(MODEL),
-            "--fitted",
-            str(tmp_path),
-            "--truth",
-            str(truth),
-            "-o",
-            str(tmp_path / "o"),
-        ]
-    )
+    arguments = ["control", str(MODEL), "--fitted", str(tmp_path), "--truth", str(truth)]
+    code = main([*arguments, "-o", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert code != 0 and "fit.json" in err and len(err.strip().splitlines()) == 1
     (tmp_path / "fit.json").write_text("{}", encoding="utf-8")
-    code = main(
-        [
-            "control",
-            str(MODEL),
-            "--fitted",
-            str(tmp_path),
-            "--truth",
-            str(truth),
-            "-o",
-            str(tmp_path / "o"),
-        ]
-    )
+    code = main([*arguments, "-o", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert code != 0 and "not a fit" in err
 
