@@ -84,11 +84,13 @@ def summary(result: dict[str, Any]) -> dict[str, Any]:
     out: dict[str, Any] = {"rule_quits": int(frame["rule_quit"].sum())}
     for h in result["horizons"]:
         name = f"mbc_h{h}"
-        lower = (frame["rule_J"] - frame[f"{name}_J"]) / frame["rule_J"].abs()
+        # J may be negative (goals and emotions enter with their sign): differences, not %.
+        lower = frame["rule_J"] - frame[f"{name}_J"]
         out[name] = {
-            "better_J": int((frame[f"{name}_J"] < frame["rule_J"]).sum()),
+            "better_J": int((lower > 0).sum()),
             "mean_J": float(frame[f"{name}_J"].mean()),
-            "median_relative_J_reduction": float(np.median(lower)),
+            "mean_J_reduction": float(lower.mean()),
+            "median_J_reduction": float(np.median(lower)),
             "quits": int(frame[f"{name}_quit"].sum()),
             "better_bored": int((frame[f"{name}_bored"] < frame["rule_bored"]).sum()),
         }
