@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
-from mmm_toolkit.api import LoadedModel
+from mmm_toolkit.api import LoadedModel, validate_file
 from mmm_toolkit.control.problem import ControlProblem, choose
+
+SHIPPED_MODEL = Path(__file__).resolve().parents[2] / "models" / "chess_nao.yaml"
 
 
 def test_candidates_first_input_slowest(chess: LoadedModel) -> None:
@@ -49,3 +53,17 @@ def test_the_complete_model_relaxes_soft_constraints_first() -> None:
     assert choose(cost, np.array([1, 1, 2, 2, 2]))[0] == 1
     index, reason = choose(cost, np.array([2, 2, 2, 2, 2]))
     assert index == 4 and "hard" in reason
+
+
+def test_validation_names_bad_control_ids(tmp_path: Path) -> None:
+    text = SHIPPED_MODEL.read_text(encoding="utf-8")
+    text = text.replace("difficulty: input.puzzle_difficulty", "difficulty: input.n_hints")
+    text = text.replace("hidden: {belief.nao_offering_rewards: -1}", "hidden: {input.n_hints: 1}")
+    text = text.replace("values: {input.n_hints: 0,", "values: {input.hints: 0,")
+    path = tmp_path / "model.yaml"
+    path.write_text(text, encoding="utf-8")
+    report = validate_file(path)
+    messages = [p.message for p in report.problems if p.check == "control"]
+    assert any("'input.n_hints' is not one of the control candidates" in m for m in messages)
+    assert any("'input.hints' is not a declared input" in m for m in messages)
+    assert any("'input.n_hints' is not a declared state" in m for m in messages)
