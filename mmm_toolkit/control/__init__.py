@@ -1,1 +1,1 @@
-"""Control: the robot's policies, the model-based controller and its baselines."""
+"""Stability, policies, controllers and robot adapters."""
