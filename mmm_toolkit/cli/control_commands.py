@@ -17,6 +17,7 @@ from mmm_toolkit.errors import ContextError, OutputError
 if TYPE_CHECKING:
     from mmm_toolkit.api import LoadedModel
     from mmm_toolkit.control.policies import Policy
+    from mmm_toolkit.control.robots import Robot
     from mmm_toolkit.control.session import ControlSessionFile, Fit
     from mmm_toolkit.participants import ClosedLoopEnvironment
     from mmm_toolkit.protocol import Protocol
@@ -66,6 +67,7 @@ def register(subparsers: Subparsers) -> None:
 
 def run_control(args: argparse.Namespace) -> int:
     from mmm_toolkit.api import load_model
+    from mmm_toolkit.control.embodied import RobotPolicy
     from mmm_toolkit.control.session import PolicySettings, make_policy, read_fit
     from mmm_toolkit.control.session import read_session_file as read_file
     from mmm_toolkit.participants import closed_loop
@@ -79,9 +81,24 @@ def run_control(args: argparse.Namespace) -> int:
     session, source = read_file(args.session_file, context)
     settings = PolicySettings(args.controller, args.horizon, args.robust, args.beam, args.seed)
     policy, problem = make_policy(loaded, fit, settings, session, protocol)
-    if args.robot:
-        policy = _with_robot(policy, problem, args.robot)
-    meta: dict[str, Any] = {
+    meta = _meta(args, fit, session.session, source)
+    robot = _robot(args.robot)
+    if robot is not None:
+        policy = RobotPolicy(policy, problem, robot)
+    started = time.perf_counter()
+    try:
+        if args.live:
+            return _live(args, loaded, policy, problem, session, meta)
+        run = _Run(args, fit, policy, problem, session, closed_loop(environment), protocol, meta)
+        return _simulated(run, started)
+    finally:
+        if robot is not None:
+            robot.close()
+
+
+def _meta(args: argparse.Namespace, fit: Fit, session: int, source: str) -> dict[str, Any]:
+    """The settings of the run, for control.yaml."""
+    return {
         "tool": f"mmm-toolkit {__version__}",
         "model": str(args.file),
         "variants": list(fit.variants),
@@ -91,27 +108,16 @@ def run_control(args: argparse.Namespace) -> int:
         "beam": args.beam,
         "robust": args.robust or "none (the best fit)",
         "seed": args.seed,
-        "session": session.session,
+        "session": session,
         "session_file": source,
         "robot": args.robot or "none",
     }
-    started = time.perf_counter()
-    if args.live:
-        return _live(args, loaded, policy, problem, session, meta)
-    run = _Run(args, fit, policy, problem, session, closed_loop(environment), protocol, meta)
-    return _simulated(run, started)
 
 
-def _with_robot(policy: Policy, problem: ControlProblem, name: str) -> Policy:
-    from mmm_toolkit.control.embodied import RobotPolicy
+def _robot(name: str | None) -> Robot | None:
+    from mmm_toolkit.control.robots import make_robot
 
-    try:  # the adapters come from the `robots` branch
-        robots = import_module("mmm_toolkit.control.robots")
-    except ImportError:
-        raise ContextError(
-            "the robot adapters (mmm_toolkit/control/robots.py) are not installed in this build"
-        ) from None
-    return RobotPolicy(policy, problem, robots.make_robot(name, log=print))
+    return None if name is None else make_robot(name)
 
 
 @dataclass(frozen=True)

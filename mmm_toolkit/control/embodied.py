@@ -1,27 +1,17 @@
 """A policy with a robot: the robot says what the policy decides and gives its rewards.
 
-The adapters (:mod:`mmm_toolkit.control.robots`, ``make_robot``) never raise: a robot that
-fails is logged by its adapter and the session goes on.
+The adapters (:mod:`mmm_toolkit.control.robots`) never raise: a robot that fails is logged by
+its adapter and the session goes on.
 """
 
 from __future__ import annotations
 
-import typing
 from collections.abc import Mapping
 
 from mmm_toolkit.control.policies import Policy, RewardDecision, SessionView
 from mmm_toolkit.control.problem import ControlProblem
+from mmm_toolkit.control.robots import Robot
 from mmm_toolkit.protocol import Episode
-
-
-class Robot(typing.Protocol):
-    """The robot adapter's interface (mmm_toolkit/control/robots.py)."""
-
-    def say(self, text: str) -> None: ...
-
-    def gesture(self, name: str) -> None: ...
-
-    def reward(self) -> None: ...
 
 
 class RobotPolicy:

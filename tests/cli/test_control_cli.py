@@ -167,3 +167,18 @@ def test_a_live_session_with_a_person_in_the_terminal(
             assert levels[:2] == [5, 5]  # the first 350 s
         assert "end_of_input" in _yaml(out / "control.yaml")["outcome"]
     assert "Puzzle 2 (level" in capsys.readouterr().out
+
+
+def test_the_console_robot_announces_and_rewards(
+    person: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert (
+        _control(person, tmp_path, "--controller", "random", "--seed", "1", "--robot", "console")
+        == 0
+    )
+    said = capsys.readouterr().out
+    rows = load_sessions(tmp_path / "sessions.csv")
+    rewards = int(rows.loc[rows["kind"] == "end", "input.reward_given"].sum())
+    assert rewards > 0 and said.count("robot: reward") == rewards
+    episodes = _yaml(tmp_path / "control.yaml")["summary"]["episodes"]
+    assert said.count("robot: Next: number") == episodes
