@@ -95,6 +95,8 @@ class Controller:
             result = simulate(self.problem.model, theta, inputs, from_state=state)
             costs.append(self.problem.cost(result.values[0][:, scored], weights))
             statuses.append(self.problem.status(result.actions[0][:, scored]))
+        if len(costs) == 1:
+            return costs[0], statuses[0]
         cost = np.max(costs, axis=0) if self.search.robust == "worst" else np.mean(costs, axis=0)
         return cost, np.max(statuses, axis=0)
 
@@ -142,6 +144,10 @@ class Controller:
     def _summarize(
         self, first: IntArray, sequences: IntArray, cost: FloatArray, status: IntArray
     ) -> Plan:
+        if sequences.shape[1] == 1:  # one decision: the sequences are the candidates
+            index, reason = choose(cost, status)
+            choice = int(first[index])
+            return Plan(first, cost, status, choice, (choice,), reason)
         # Per first candidate its best sequence: lowest status, then cost, then order.
         order = np.lexsort((np.arange(len(cost)), cost, status, sequences[:, 0]))
         heads, at = np.unique(sequences[order, 0], return_index=True)
