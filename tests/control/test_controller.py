@@ -163,16 +163,19 @@ def test_no_reward_after_a_skip(setting: Setting, theta: np.ndarray) -> None:
 def test_horizon_two_by_hand(chess: LoadedModel, theta: np.ndarray, setting: Setting) -> None:
     problem, lookahead, state = setting
     plan = Controller(problem, lookahead, theta, Search(horizon=2)).plan([state], FINISHED, True)
-    best = []
+    model = chess.compile()
     grid = list(itertools.product(range(6), (0.0, 1.0)))
-    for d1, r1 in grid:
-        costs = []
-        for d2, r2 in grid:
-            rows = [{**FINISHED, "input.reward_given": r1}, _start(d1), _start(d1)]
-            rows += [_end(d1, r2), _start(d2), _start(d2)]
-            values, _ = _by_hand(chess, theta, state, rows)
-            costs.append(_j(chess, values[2]) + _j(chess, values[5]))
-        best.append(min(costs))
+    runs = []
+    for (d1, r1), (d2, r2) in itertools.product(grid, grid):
+        rows = [{**FINISHED, "input.reward_given": r1}, _start(d1), _start(d1)]
+        rows += [_end(d1, r2), _start(d2), _start(d2)]
+        runs.append(input_matrix(model, rows))
+    # One run per sequence, each from the state as a plain initial value.
+    values = simulate(
+        model, theta, np.stack(runs), initial=state.x, normalization=NORMALIZATION
+    ).values[0]
+    costs = [_j(chess, v[2]) + _j(chess, v[5]) for v in values]
+    best = [min(costs[12 * k : 12 * (k + 1)]) for k in range(12)]
     assert plan.cost == pytest.approx(best, abs=1e-12)
 
 
