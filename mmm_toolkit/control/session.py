@@ -59,7 +59,6 @@ class Fit:
     parameters: dict[str, float]  # every parameter of the input model with the variants
     ensemble: tuple[dict[str, float], ...]  # well-fitting sets, best first
     data: tuple[Path, ...]  # the training sessions
-    document: dict[str, Any]
 
     def thetas(self, loaded: LoadedModel, robust: bool) -> FloatArray:
         """(B, P): the ensemble when robust, else the best fit alone."""
@@ -91,7 +90,7 @@ def read_fit(directory: str | Path) -> Fit:
         ) from error
     if not ensemble:
         raise DataError(f"{path}: the ensemble is empty; it holds at least the best fit")
-    return Fit(path, variants, normalization, parameters, ensemble, data, document)
+    return Fit(path, variants, normalization, parameters, ensemble, data)
 
 
 def _values(mapping: Mapping[str, Any]) -> dict[str, float]:
