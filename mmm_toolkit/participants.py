@@ -39,6 +39,7 @@ only where the normalization changes the course of the session.
 
 from __future__ import annotations
 
+import inspect
 import math
 import typing
 from collections.abc import Mapping, Sequence
@@ -51,6 +52,7 @@ import pandas as pd
 import yaml
 
 from mmm_toolkit.compile.model import CompiledModel, FloatArray
+from mmm_toolkit.control.policies import PlanPolicy, Policy, RewardDecision, SessionView
 from mmm_toolkit.data.sessions import (
     DEFAULT_SCALE,
     RAW_SUFFIX,
@@ -60,7 +62,7 @@ from mmm_toolkit.data.sessions import (
 )
 from mmm_toolkit.errors import ContextError, DataError, ParameterError
 from mmm_toolkit.protocol import Episode, PointKind, Protocol, RowKind, SessionPlan, expand_session
-from mmm_toolkit.simulate import SimulationResult, participant_maxima, simulate
+from mmm_toolkit.simulate import ModelState, SimulationResult, participant_maxima, simulate
 from mmm_toolkit.spec.model import ModelSpec
 
 EVENT_QUIT, EVENT_SKIP, EVENT_HELP = "quit", "skip", "help"
@@ -138,8 +140,35 @@ class Environment(typing.Protocol):
 
         After ``skip`` the episode ends with its end point; after ``quit`` (``respondent.
         finished``) nothing more is reported; after ``help`` the context gives its help.
+        The episode is rewarded as ``episode.rewarded`` says, unless it is skipped.
         """
         ...
+
+
+class ClosedLoopEnvironment(Environment, typing.Protocol):
+    """An environment whose rewards a robot decides during the episode."""
+
+    def play_episode(
+        self,
+        plan: SessionPlan,
+        episode: Episode,
+        respondent: Respondent,
+        rng: np.random.Generator,
+        reward: RewardDecision | None = None,
+    ) -> EpisodeOutcome:
+        """As :meth:`Environment.play_episode`; before the end point, `reward` (if given)
+        decides whether the episode is rewarded; a skipped episode never is."""
+        ...
+
+
+def closed_loop(environment: Environment) -> ClosedLoopEnvironment:
+    """The environment as a closed-loop one; ContextError if it cannot take reward decisions."""
+    if "reward" not in inspect.signature(environment.play_episode).parameters:
+        raise ContextError(
+            f"the environment {type(environment).__name__} cannot let a robot decide rewards "
+            "(its play_episode has no `reward` parameter)"
+        )
+    return typing.cast(ClosedLoopEnvironment, environment)
 
 
 # --- answers -------------------------------------------------------------------------------------
@@ -479,12 +508,29 @@ def draw_ground_truth(
 def _initial_states(
     model: CompiledModel, protocol: Protocol, rule: DrawRule, rng: np.random.Generator
 ) -> dict[int, FloatArray]:
-    initial = {}
-    for spec in protocol.sessions:
-        x = model.initial_x.copy()
-        x[model.measured_slots] = rng.uniform(*rule.initial_range, size=len(model.measured_slots))
-        initial[spec.session] = x
-    return initial
+    return {spec.session: _initial_state(model, rule, rng) for spec in protocol.sessions}
+
+
+def _initial_state(model: CompiledModel, rule: DrawRule, rng: np.random.Generator) -> FloatArray:
+    """Step 3 of the draw rule for one session."""
+    x = model.initial_x.copy()
+    x[model.measured_slots] = rng.uniform(*rule.initial_range, size=len(model.measured_slots))
+    return x
+
+
+def with_session(
+    truth: GroundTruth, session: int, seed: int, rule: DrawRule | None = None
+) -> GroundTruth:
+    """The truth with an initial state for a further `session` (e.g. a controlled one).
+
+    Drawn by step 3 of the draw rule from its own stream (seed, session), so it is the same
+    whatever the robot does; a session the truth has keeps its state.
+    """
+    if session in truth.initial:
+        return truth
+    rng = stream(seed, _INITIAL, session)
+    state = _initial_state(truth.model, rule or DrawRule(), rng)
+    return replace(truth, initial={**truth.initial, session: state})
 
 
 # --- playing a session ---------------------------------------------------------------------------
@@ -495,7 +541,7 @@ class SessionSummary:
     session: int
     episodes: int = 0
     data_points: int = 0
-    ended_by: str = "plan"  # "plan" (all episodes played) or "quit"
+    ended_by: str = "plan"  # "plan" (the policy ended it: all episodes played) or "quit"
     skipped: list[int] = field(default_factory=list)
     rewarded: list[int] = field(default_factory=list)
     help_requests: int = 0
@@ -527,10 +573,9 @@ class _Context:
 class _SessionRun:
     """One session of a participant: the Respondent the environment talks to, and its records.
 
-    Each data point re-simulates the session so far from its initial state and keeps the last
-    step: the cost grows with the square of the points (a few thousand steps per session), and
-    the true states are then exactly those of one free run over the session's inputs, also for
-    inputs with keep_last access whose perception depends on earlier points.
+    Each data point takes one model step from the participant's :class:`ModelState`, so the
+    true states are exactly those of one free run over the session's inputs (keep_last
+    inputs included) at a cost linear in the points.
     """
 
     def __init__(self, context: _Context, plan: SessionPlan, rng: np.random.Generator) -> None:
@@ -538,12 +583,13 @@ class _SessionRun:
         self.model = context.truth.model
         self.plan = plan
         self.rng = rng
-        self.initial = context.truth.initial[plan.session]
-        self._state = dict(zip(self.model.slots, self.initial.tolist(), strict=True))
+        initial = context.truth.initial[plan.session]
+        self.model_state = ModelState.start(self.model, context.truth.normalization, initial)
+        self._state = dict(zip(self.model.slots, initial.tolist(), strict=True))
         self._finished = False
-        self.inputs: list[FloatArray] = []
         self.rows: list[dict[str, Any]] = []
         self.true_rows: list[dict[str, Any]] = []
+        self.episodes: list[Episode] = []
         self.summary = SessionSummary(plan.session)
         self.episode: Episode | None = None
         self.offset = 0.0  # session time at the start of the episode
@@ -557,10 +603,19 @@ class _SessionRun:
     def finished(self) -> bool:
         return self._finished
 
+    @property
+    def view(self) -> SessionView:
+        """The session so far, as the robot's policy sees it."""
+        return SessionView(self.plan.session, self.rows, self.episodes, self._time)
+
+    def _time(self) -> float:
+        return self.offset + self.elapsed
+
     def begin(self, episode: Episode) -> None:
         self.offset += self.elapsed
         self.elapsed = 0.0
         self.episode = episode
+        self.episodes.append(episode)
         self.summary.episodes += 1
 
     def end(self, outcome: EpisodeOutcome) -> None:
@@ -576,16 +631,10 @@ class _SessionRun:
         if self.episode is None or point.time < self.elapsed:
             raise ContextError(f"data point at {point.time:g} s is out of time order")
         self.elapsed = point.time
-        self.inputs.append(input_vector(self.model, point.inputs))
-        truth = self.context.truth
-        result = simulate(
-            self.model,
-            truth.theta,
-            np.array(self.inputs),
-            initial=self.initial,
-            normalization=truth.normalization,
-        )
+        inputs = input_vector(self.model, point.inputs)[None]
+        result = simulate(self.model, self.context.truth.theta, inputs, from_state=self.model_state)
         x = result.values[0, 0, -1]
+        self.model_state = self.model_state.after(self.model, inputs, x)
         active = result.actions[0, 0, -1]
         self._state = dict(zip(self.model.slots, x.tolist(), strict=True))
         actions = {a for a, on in zip(self.model.decision.action_ids, active, strict=True) if on}
@@ -689,29 +738,88 @@ def _columns(context: _Context, rows: Sequence[Mapping[str, Any]]) -> list[str]:
     return [*REQUIRED_COLUMNS, "label", *inputs, *measured, *actions]
 
 
+def _play_session(
+    context: _Context,
+    environment: Environment | ClosedLoopEnvironment,
+    plan: SessionPlan,
+    policy: Policy,
+    seed: int,
+) -> _SessionRun:
+    """One session: the policy's episodes until it ends the session or the participant quits."""
+    session = plan.session
+    run = _SessionRun(context, plan, stream(seed, _ANSWERS, session))
+    while (episode := policy.next_episode(run.view)) is not None:
+        run.begin(episode)
+        rng = stream(seed, _EPISODE, session, episode.index)
+        decision = policy.reward_decision(run.view)
+        if decision is None:
+            outcome = environment.play_episode(plan, episode, run, rng)
+        else:  # only play_with_policy's policies decide, and it takes a closed-loop one
+            closed_loop = typing.cast(ClosedLoopEnvironment, environment)
+            outcome = closed_loop.play_episode(plan, episode, run, rng, reward=decision)
+        run.end(outcome)
+        if run.finished:
+            break
+    return run
+
+
 def _play(
     context: _Context, environment: Environment, seed: int
 ) -> tuple[pd.DataFrame, pd.DataFrame, list[SessionSummary]]:
-    rows: list[dict[str, Any]] = []
-    true_rows: list[dict[str, Any]] = []
-    summaries = []
+    runs = []
     for spec in context.protocol.sessions:
-        session = spec.session
-        plan = expand_session(context.protocol, session, stream(seed, _PLAN, session))
-        run = _SessionRun(context, plan, stream(seed, _ANSWERS, session))
-        for episode in plan.episodes:
-            run.begin(episode)
-            rng = stream(seed, _EPISODE, session, episode.index)
-            run.end(environment.play_episode(plan, episode, run, rng))
-            if run.finished:
-                break
-        rows += run.rows
-        true_rows += run.true_rows
-        summaries.append(run.summary)
+        plan = expand_session(context.protocol, spec.session, stream(seed, _PLAN, spec.session))
+        runs.append(_play_session(context, environment, plan, PlanPolicy(plan), seed))
+    return _tables(context, runs)
+
+
+def _tables(
+    context: _Context, runs: Sequence[_SessionRun]
+) -> tuple[pd.DataFrame, pd.DataFrame, list[SessionSummary]]:
+    """The tidy sessions, the true states and the summaries of played sessions."""
+    rows = [row for run in runs for row in run.rows]
     if not rows:
         raise ContextError("the environment reported no data point in any session")
+    true_rows = [row for run in runs for row in run.true_rows]
     sessions = pd.DataFrame(rows, columns=_columns(context, rows))
-    return sessions, pd.DataFrame(true_rows), summaries
+    return sessions, pd.DataFrame(true_rows), [run.summary for run in runs]
+
+
+@dataclass(frozen=True)
+class PlayedSession:
+    """A session played by a policy with a simulated participant."""
+
+    sessions: pd.DataFrame  # the tidy session format
+    true_states: pd.DataFrame
+    summary: SessionSummary
+
+
+def play_with_policy(
+    truth: GroundTruth,
+    protocol: Protocol,
+    environment: ClosedLoopEnvironment,
+    scales: Mapping[str, Scale],
+    policy: Policy,
+    *,
+    session: int,
+    participant: str,
+    seed: int,
+    answers: AnswerModel | None = None,
+    label: str = "",
+) -> PlayedSession:
+    """One session `session` of the participant `truth` with a robot following `policy`.
+
+    The protocol gives the data points, events and questionnaires (not the episodes); the
+    participant's normalization stays the truth's; the random streams are those of the
+    protocol's sessions, keyed by `seed` and `session`.
+    """
+    if session not in truth.initial:
+        raise DataError(f"the ground truth has no initial state for session {session}")
+    context = _Context(truth, protocol, scales, answers or AnswerModel(), participant, label)
+    plan = SessionPlan(session, (), protocol.data_points)
+    run = _play_session(context, environment, plan, policy, seed)
+    sessions, true_states, [summary] = _tables(context, [run])
+    return PlayedSession(sessions, true_states, summary)
 
 
 def _data_maxima(model: CompiledModel, sessions: pd.DataFrame) -> dict[str, float]:
@@ -813,11 +921,13 @@ def write_participant(
 
 
 def read_truth(directory: str | Path, model: CompiledModel) -> GroundTruth:
-    """The ground truth written by :func:`write_participant` into `directory`, for `model`."""
+    """The ground truth written by :func:`write_participant` into `directory` (or the file
+    itself), for `model`."""
     from mmm_toolkit.files import read_parameter_file
     from mmm_toolkit.simulate import state_vector
 
-    path = Path(directory) / TRUTH_FILE
+    path = Path(directory)
+    path = path if path.is_file() else path / TRUTH_FILE
     theta = model.parameter_vector(read_parameter_file(path))
     try:
         document = yaml.safe_load(path.read_text(encoding="utf-8"))

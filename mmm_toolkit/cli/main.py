@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "mmm_toolkit.cli.fit_commands",
     "mmm_toolkit.cli.identifiability_commands",
     "mmm_toolkit.cli.check_commands",
+    "mmm_toolkit.cli.control_commands",
 )
 
 Handler = Callable[[argparse.Namespace], int]
