@@ -14,14 +14,20 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from itertools import pairwise
+from typing import Literal
 
 import numpy as np
 
-from mmm_toolkit.compile import kernels
+from mmm_toolkit.compile import kernels, sensitivities
 from mmm_toolkit.compile.model import BoolArray, CompiledModel, FloatArray, IntArray
 from mmm_toolkit.errors import DataError, ParameterError
 from mmm_toolkit.identify.dataset import Dataset
 from mmm_toolkit.simulate import gathered_residuals, sum_of_squares
+
+#: How `jacobian` differentiates: finite differences over E + 1 parameter sets per point, or
+#: forward sensitivities (one pass of the tangent kernel, exact up to rounding).
+JacobianMethod = Literal["finite_differences", "sensitivities"]
+JACOBIAN_METHODS: tuple[JacobianMethod, ...] = ("finite_differences", "sensitivities")
 
 
 @dataclass(frozen=True)
@@ -160,13 +166,23 @@ class Residuals:
     """residuals(theta) -> (B, m) for a Dataset and a cost; parts select entries by point.
 
     Each part (``all`` and the named point masks) runs only the windows it scores.
+    `jacobian_method` is how :func:`jacobian` differentiates these residuals.
     """
 
     def __init__(
-        self, dataset: Dataset, cost: CostSpec, parts: Mapping[str, BoolArray] | None = None
+        self,
+        dataset: Dataset,
+        cost: CostSpec,
+        parts: Mapping[str, BoolArray] | None = None,
+        jacobian_method: JacobianMethod = "finite_differences",
     ) -> None:
+        if jacobian_method not in JACOBIAN_METHODS:
+            raise ParameterError(
+                f"unknown Jacobian method '{jacobian_method}' (use {', '.join(JACOBIAN_METHODS)})"
+            )
         self.dataset = dataset
         self.cost = cost
+        self.jacobian_method = jacobian_method
         windows = build_windows(dataset, cost)
         entries = build_entries(dataset, windows, cost)
         selections = {"all": entries}
@@ -190,16 +206,31 @@ class Residuals:
         except KeyError:
             raise DataError(f"no data part '{part}' (have: {', '.join(self.parts)})") from None
 
-    def predictions(self, theta: FloatArray, part: str = "all") -> FloatArray:
-        """Every slot after every step of the part's windows, (B, R, S, n_slots)."""
+    def _batch(self, theta: FloatArray) -> FloatArray:
         batch = np.atleast_2d(np.asarray(theta, dtype=np.float64))
         if batch.shape[-1] != len(self.model.parameters):
             raise ParameterError(
                 f"theta must have {len(self.model.parameters)} entries per set, "
                 f"got shape {np.shape(theta)}"
             )
+        return batch
+
+    def predictions(self, theta: FloatArray, part: str = "all") -> FloatArray:
+        """Every slot after every step of the part's windows, (B, R, S, n_slots)."""
         w = self._part(part)[0]
-        return kernels.run(self.model, batch, w.perceived, w.initial, w.reset_values, w.reset_mask)
+        return kernels.run(
+            self.model, self._batch(theta), w.perceived, w.initial, w.reset_values, w.reset_mask
+        )
+
+    def predictions_with_tangents(
+        self, theta: FloatArray, wrt: IntArray, part: str = "all"
+    ) -> tuple[FloatArray, FloatArray]:
+        """The predictions and their derivatives by theta[wrt], (B, R, S, n_slots, E)."""
+        w = self._part(part)[0]
+        return sensitivities.run_with_tangents(
+            self.model, self._batch(theta), wrt, w.perceived, w.initial, w.reset_values,
+            w.reset_mask,
+        )  # fmt: skip
 
     def __call__(self, theta: FloatArray, part: str = "all") -> FloatArray:
         e = self.entries(part)
@@ -268,6 +299,11 @@ class FreeParameters:
         z = np.asarray(z, dtype=np.float64)
         return np.where(self.log_scale, 10.0**z, z)
 
+    def natural_slope(self, z: FloatArray) -> FloatArray:
+        """d natural / d z at z: ln(10) * value on a log10 scale, else 1."""
+        slope: FloatArray = np.where(self.log_scale, np.log(10.0) * self.natural(z), 1.0)
+        return slope
+
     def search(self, values: FloatArray) -> FloatArray:
         values = np.asarray(values, dtype=np.float64)
         return np.where(self.log_scale, np.log10(np.where(self.log_scale, values, 1.0)), values)
@@ -296,10 +332,33 @@ def finite_difference_steps(free: FreeParameters, z: FloatArray) -> FloatArray:
 def jacobian(
     residuals: Residuals, free: FreeParameters, z: FloatArray, part: str = "all"
 ) -> tuple[FloatArray, FloatArray]:
-    """Residuals (N, m) and their Jacobian (N, m, E) at N points, in one kernel call.
-
-    Finite differences on the search scale over E + 1 parameter sets per point.
+    """Residuals (N, m) and their Jacobian (N, m, E) on the search scale at N points (N, E),
+    in one kernel call, by the residuals' `jacobian_method`.
     """
+    if residuals.jacobian_method == "sensitivities":
+        return sensitivity_jacobian(residuals, free, z, part)
+    return finite_difference_jacobian(residuals, free, z, part)
+
+
+def sensitivity_jacobian(
+    residuals: Residuals, free: FreeParameters, z: FloatArray, part: str = "all"
+) -> tuple[FloatArray, FloatArray]:
+    """As :func:`jacobian`, from forward sensitivities: exact where no piece of a scheduled
+    weight changes (a breakpoint is crossed only on a set of measure zero).
+    """
+    z = np.atleast_2d(np.asarray(z, dtype=np.float64))
+    e = residuals.entries(part)
+    values, tangents = residuals.predictions_with_tangents(free.theta(z), free.index, part)
+    base = gathered_residuals(values, e.window, e.step, e.slot, e.target, e.sqrt_weight)
+    scale = e.sqrt_weight[None, :, None] * free.natural_slope(z)[:, None, :]
+    jac: FloatArray = tangents[:, e.window, e.step, e.slot, :] * scale
+    return base, jac
+
+
+def finite_difference_jacobian(
+    residuals: Residuals, free: FreeParameters, z: FloatArray, part: str = "all"
+) -> tuple[FloatArray, FloatArray]:
+    """As :func:`jacobian`, by forward differences over E + 1 parameter sets per point."""
     z = np.atleast_2d(np.asarray(z, dtype=np.float64))
     n, e = z.shape
     steps = finite_difference_steps(free, z)

@@ -68,8 +68,7 @@ def standard_errors(
     # A parameter with a component in the null space moves without changing the fit.
     free_direction = np.abs(null).max(axis=0) > 1e-6 if null.size else np.zeros(len(z), bool)
     se_search = np.sqrt(np.maximum(np.diag(covariance), 0.0))
-    slope = np.where(free.log_scale, np.log(10.0) * free.natural(z), 1.0)
-    se = np.where(free_direction, np.inf, np.abs(slope) * se_search)
+    se = np.where(free_direction, np.inf, np.abs(free.natural_slope(z)) * se_search)
     return se, rank, sigma2
 
 
