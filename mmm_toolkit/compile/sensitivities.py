@@ -264,8 +264,14 @@ def run_with_tangents(
         _arrays(model.cognition, ("targets", "self_param", "link_start", "stage_bounds")),
         _arrays(
             model.linkages,
-            ("source", "target", "piece_start", "piece_param", "source_bp_start",
-             "target_bp_start"),
+            (
+                "source",
+                "target",
+                "piece_start",
+                "piece_param",
+                "source_bp_start",
+                "target_bp_start",
+            ),
         ),  # fmt: skip
         model.linkages.source_bp,
         model.linkages.target_bp,

@@ -16,7 +16,13 @@ from mmm_toolkit.api import load_model
 from mmm_toolkit.compile import CompiledModel
 from mmm_toolkit.errors import DataError
 from mmm_toolkit.identify.dataset import build_dataset
-from mmm_toolkit.identify.residuals import CostSpec, FreeParameters, Residuals, jacobian
+from mmm_toolkit.identify.residuals import (
+    CostSpec,
+    FreeParameters,
+    Residuals,
+    jacobian,
+    sensitivity_jacobian,
+)
 from mmm_toolkit.simulate import simulate, state_vector
 
 REPO = Path(__file__).resolve().parents[2]
@@ -242,3 +248,24 @@ def test_errors_name_the_row(toy: Any) -> None:
     two.loc[0, "participant"] = "q"
     with pytest.raises(DataError, match="one participant"):
         build_dataset(model, spec, two)
+
+
+@pytest.mark.parametrize(
+    "cost", [CostSpec(horizon=2, step_weights=(0.75, 0.25)), CostSpec(free_run=True)]
+)
+def test_sensitivity_jacobian_matches_central_differences(toy: Any, cost: CostSpec) -> None:
+    spec, model = toy
+    data = build_dataset(model, spec, _toy_table())
+    fd = Residuals(data, cost)
+    exact = Residuals(data, cost, jacobian_method="sensitivities")
+    free = FreeParameters.of(model, [p for p in model.estimated_ids if "threshold" not in p])
+    z = np.array([[1.2, 0.3, -0.6], [2.0, -1.0, 0.9]])
+    base, jac = jacobian(exact, free, z)
+    assert np.array_equal(base, jacobian(fd, free, z)[0])
+    assert np.array_equal((base, jac)[1], sensitivity_jacobian(fd, free, z)[1])
+    for n in range(2):
+        for i in range(3):
+            h = np.zeros(3)
+            h[i] = 1e-6
+            numeric = (fd(free.theta(z[n] + h)) - fd(free.theta(z[n] - h)))[0] / 2e-6
+            assert jac[n, :, i] == pytest.approx(numeric, abs=1e-6)
