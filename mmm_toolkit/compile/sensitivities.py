@@ -34,7 +34,6 @@ from mmm_toolkit.compile.model import (
 )
 from mmm_toolkit.errors import ParameterError
 
-
 # Hot loops write their arrays inline and call only helpers of scalars, of read-only
 # arrays, or without branches: numba keeps the reference counts of the arrays passed to an
 # inlined function with branches that writes them, an atomic operation per call that costs
@@ -272,7 +271,7 @@ def run_with_tangents(
                 "source_bp_start",
                 "target_bp_start",
             ),
-        ),  # fmt: skip
+        ),
         model.linkages.source_bp,
         model.linkages.target_bp,
     )
