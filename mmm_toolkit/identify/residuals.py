@@ -174,7 +174,7 @@ class Residuals:
         dataset: Dataset,
         cost: CostSpec,
         parts: Mapping[str, BoolArray] | None = None,
-        jacobian_method: JacobianMethod = "finite_differences",
+        jacobian_method: JacobianMethod = "sensitivities",
     ) -> None:
         if jacobian_method not in JACOBIAN_METHODS:
             raise ParameterError(

@@ -267,7 +267,7 @@ def test_a_constant_or_empty_measured_variable_is_an_error(toy: Any) -> None:
 def test_sensitivity_jacobian_matches_central_differences(toy: Any, cost: CostSpec) -> None:
     spec, model = toy
     data = build_dataset(model, spec, _toy_table())
-    fd = Residuals(data, cost)
+    fd = Residuals(data, cost, jacobian_method="finite_differences")
     exact = Residuals(data, cost, jacobian_method="sensitivities")
     free = FreeParameters.of(model, [p for p in model.estimated_ids if "threshold" not in p])
     z = np.array([[1.2, 0.3, -0.6], [2.0, -1.0, 0.9]])
