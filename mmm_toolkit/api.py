@@ -14,7 +14,7 @@ import networkx as nx
 from mmm_toolkit.compile import CompiledModel, compile_model
 from mmm_toolkit.errors import SpecError
 from mmm_toolkit.graph import build_diagram
-from mmm_toolkit.spec.loader import load_document
+from mmm_toolkit.spec.loader import load_model_document
 from mmm_toolkit.spec.model import ModelSpec
 from mmm_toolkit.spec.parameters import ParameterInfo, parameter_table
 from mmm_toolkit.validate import ValidationReport, validate_document
@@ -42,7 +42,7 @@ class LoadedModel:
 
 def validate_file(path: str | Path, variants: Sequence[str] = ()) -> ValidationReport:
     """Every problem of a model file; raises InputUnreadableError when it cannot be read."""
-    return validate_document(load_document(path), variants)
+    return validate_document(load_model_document(path), variants)
 
 
 def load_model(path: str | Path, variants: Sequence[str] = ()) -> LoadedModel:

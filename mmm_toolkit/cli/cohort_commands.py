@@ -35,7 +35,7 @@ def register(subparsers: Subparsers) -> None:
         "in the model's context and write per participant DIR/<pid>/sessions.csv (tidy data), "
         "truth.yaml and true_states.csv, and DIR/cohort.yaml.",
     )
-    parser.add_argument("file", help="model file (YAML)")
+    parser.add_argument("file", help="model file (YAML) or shipped model name")
     parser.add_argument(
         "--variant", action="append", default=[], metavar="V", help="variant (repeatable)"
     )

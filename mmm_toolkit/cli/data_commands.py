@@ -45,7 +45,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         default=(0.0, 10.0),
         help="answer scale of the raw columns (default 0 10)",
     )
-    check.add_argument("--model", help="also check the data against this model file")
+    check.add_argument(
+        "--model", help="also check the data against this model (file or shipped name)"
+    )
     check.add_argument(
         "--variant", action="append", default=[], help="variant of --model (repeatable)"
     )

@@ -45,7 +45,7 @@ def register(subparsers: Subparsers) -> None:
         "identifiability, standard errors and the automatic simplification loop. Writes "
         "DIR/fit.json, DIR/model.yaml (the final model), DIR/parameters.yaml and DIR/report.md.",
     )
-    parser.add_argument("model", help="model file (YAML)")
+    parser.add_argument("model", help="model file (YAML) or shipped model name")
     parser.add_argument("data", nargs="+", help="tidy session files of one participant")
     parser.add_argument("--variant", action="append", default=[], metavar="V")
     parser.add_argument("--strategy", choices=STRATEGY_CHOICES, default="B")

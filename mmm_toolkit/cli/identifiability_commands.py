@@ -31,7 +31,7 @@ def register(subparsers: Subparsers) -> None:
             "2 when the model cannot be read, is invalid or cannot be analysed."
         ),
     )
-    parser.add_argument("file", metavar="FILE", help="model YAML file")
+    parser.add_argument("file", metavar="FILE", help="model YAML file or shipped model name")
     _add_variant_option(parser)
     _add_format_option(parser)
     parser.add_argument(

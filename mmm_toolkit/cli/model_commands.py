@@ -1,4 +1,4 @@
-"""Commands on model files: validate, params, diagram, schema."""
+"""Commands on model files: validate, params, diagram, schema, and the shipped models."""
 
 from __future__ import annotations
 
@@ -8,12 +8,12 @@ import math
 import re
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mmm_toolkit.errors import InputUnreadableError, Location, OutputError, Problem, Severity
-from mmm_toolkit.spec.loader import load_document
+from mmm_toolkit.spec.loader import load_model_document, shipped_names
 from mmm_toolkit.spec.model import ModelSpec
 from mmm_toolkit.spec.parameters import Group, ParameterInfo, parameter_table
 from mmm_toolkit.validate import ValidationReport, validate_document
@@ -24,11 +24,12 @@ if TYPE_CHECKING:
 
 
 def register(subparsers: Subparsers) -> None:
-    """Add `validate`, `params`, `diagram` and `schema`."""
+    """Add `validate`, `params`, `diagram`, `schema` and `models`."""
     _register_validate(subparsers)
     _register_params(subparsers)
     _register_diagram(subparsers)
     _register_schema(subparsers)
+    _register_models(subparsers)
 
 
 def _add_variant_option(parser: argparse.ArgumentParser) -> None:
@@ -64,7 +65,9 @@ def _register_validate(subparsers: Subparsers) -> None:
             "has errors, 2 when one cannot be read."
         ),
     )
-    parser.add_argument("files", nargs="+", metavar="FILE", help="model YAML file")
+    parser.add_argument(
+        "files", nargs="+", metavar="FILE", help="model YAML file or shipped model name"
+    )
     _add_variant_option(parser)
     _add_format_option(parser)
     parser.set_defaults(func=_validate)
@@ -131,7 +134,7 @@ def unreadable_problem(source: str, error: InputUnreadableError) -> Problem:
 
 def validate_file(file: str, variants: Sequence[str]) -> ValidationReport:
     """As api.validate_file, without importing the compiler: these commands never compile."""
-    return validate_document(load_document(file), variants)
+    return validate_document(load_model_document(file), variants)
 
 
 def validate_one(file: str, variants: Sequence[str]) -> FileResult:
@@ -188,7 +191,7 @@ def _register_params(subparsers: Subparsers) -> None:
             "search scale and whether it is estimated. Exit 1 when the model is invalid."
         ),
     )
-    parser.add_argument("file", metavar="FILE", help="model YAML file")
+    parser.add_argument("file", metavar="FILE", help="model YAML file or shipped model name")
     _add_variant_option(parser)
     _add_format_option(parser)
     parser.add_argument("--all", action="store_true", help="list fixed parameters too")
@@ -284,7 +287,7 @@ def _register_diagram(subparsers: Subparsers) -> None:
             "extension is not supported."
         ),
     )
-    parser.add_argument("file", metavar="FILE", help="model YAML file")
+    parser.add_argument("file", metavar="FILE", help="model YAML file or shipped model name")
     _add_variant_option(parser)
     parser.add_argument(
         "-o", "--output", required=True, metavar="OUT", help="out.svg, out.png or out.dot"
@@ -339,4 +342,49 @@ def _schema(args: argparse.Namespace) -> int:
         write_text(args.output, text)
     else:
         sys.stdout.write(text)
+    return 0
+
+
+# --- models --------------------------------------------------------------------------------
+
+
+def _register_models(subparsers: Subparsers) -> None:
+    parser = subparsers.add_parser(
+        "models",
+        help="list the shipped models (usable by name wherever a model file is asked for)",
+        description=(
+            "List the models shipped with the package: name, description and variants. Every "
+            "command that takes a model file also takes one of these names."
+        ),
+    )
+    _add_format_option(parser)
+    parser.set_defaults(func=_models)
+
+
+@dataclass(frozen=True)
+class ShippedModel:
+    """What `mmm models` shows of one shipped model."""
+
+    name: str
+    description: str
+    variants: tuple[str, ...]
+
+    def as_text(self) -> str:
+        variants = ", ".join(self.variants) or "none"
+        return f"{self.name}: {self.description}\n  variants: {variants}"
+
+
+def shipped_model(name: str) -> ShippedModel:
+    """The listing of one shipped model, read from its file (shipped files are valid)."""
+    data = load_model_document(name).data
+    description = " ".join(str(data["model"].get("description", "")).split())
+    return ShippedModel(name, description, tuple(data.get("variants") or {}))
+
+
+def _models(args: argparse.Namespace) -> int:
+    models = [shipped_model(name) for name in shipped_names()]
+    if args.format == "json":
+        print(json.dumps([asdict(m) for m in models], indent=2))
+    else:
+        print("\n".join(m.as_text() for m in models))
     return 0

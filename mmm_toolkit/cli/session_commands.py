@@ -21,7 +21,6 @@ from mmm_toolkit.errors import ContextError, OutputError
 if TYPE_CHECKING:
     from typing import TypeAlias
 
-    from mmm_toolkit.api import LoadedModel
     from mmm_toolkit.contexts.chess.puzzles import PuzzleFile
     from mmm_toolkit.contexts.chess.terminal import Resume
     from mmm_toolkit.protocol import Protocol, SessionPlan
@@ -29,9 +28,8 @@ if TYPE_CHECKING:
     # Not subscriptable at run time: the alias exists for the type checker only.
     Subparsers: TypeAlias = argparse._SubParsersAction[argparse.ArgumentParser]
 
-DEFAULT_MODEL = Path("models/chess_nao.yaml")
-# The checkout's copy, for a default run from outside the repository.
-CHECKOUT_MODEL = Path(__file__).resolve().parents[2] / DEFAULT_MODEL
+#: The shipped model, by name: found from any directory.
+DEFAULT_MODEL = "chess_nao"
 EXIT_INTERRUPTED = 130
 
 
@@ -70,7 +68,9 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--session", required=True, type=int, help="session number (from 1)")
     parser.add_argument("--puzzles", type=Path, help="lichess puzzle CSV (default: shipped set)")
     parser.add_argument(
-        "--model", type=Path, default=DEFAULT_MODEL, help=f"model file (default: {DEFAULT_MODEL})"
+        "--model",
+        default=DEFAULT_MODEL,
+        help=f"model file or shipped model name (default: {DEFAULT_MODEL})",
     )
     parser.add_argument("--variant", action="append", default=[], help="model variant")
     parser.add_argument(
@@ -86,6 +86,7 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_play(args: argparse.Namespace) -> int:
     # Imported here so that the rest of the CLI starts without python-chess.
+    from mmm_toolkit.api import load_model
     from mmm_toolkit.contexts.chess import terminal
 
     out: Path = args.output
@@ -93,7 +94,7 @@ def run_play(args: argparse.Namespace) -> int:
     if args.session < 1:
         raise ContextError(f"session {args.session}: sessions are numbered from 1")
     protocol = _protocol(args.protocol)
-    loaded = _model(args.model, args.variant)
+    loaded = load_model(args.model, args.variant)
     puzzles = _puzzles(args.puzzles)
     meta_file = terminal.meta_path(out)
     earlier = terminal.earlier_runs(terminal.read_meta(meta_file), args.participant, args.session)
@@ -159,14 +160,6 @@ def _protocol(path: Path | None) -> Protocol:
     from mmm_toolkit.protocol import load_protocol
 
     return training_protocol() if path is None else load_protocol(path)
-
-
-def _model(path: Path, variants: list[str]) -> LoadedModel:
-    from mmm_toolkit.api import load_model
-
-    if path == DEFAULT_MODEL and not path.exists() and CHECKOUT_MODEL.exists():
-        path = CHECKOUT_MODEL
-    return load_model(path, variants)
 
 
 def _puzzles(path: Path | None) -> PuzzleFile:

@@ -23,7 +23,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         description="Free run of a model over the rows of an inputs table (one row per step), "
         "with optional resets of the states to measured values.",
     )
-    parser.add_argument("file", help="model file (YAML)")
+    parser.add_argument("file", help="model file (YAML) or shipped model name")
     parser.add_argument("--variant", action="append", default=[], help="variant (repeatable)")
     parser.add_argument("--params", required=True, help="parameter values by id (YAML)")
     parser.add_argument("--inputs", required=True, help="inputs table (CSV/Parquet), a row a step")

@@ -29,7 +29,7 @@ from mmm_toolkit.identify.simplify import Simplified, simplify
 from mmm_toolkit.identify.split import Split, SplitMethod, blocked_train_mask, split_dataset
 from mmm_toolkit.identify.strategies import Budget, StageRunner, Strategy, in_process, stage_seed
 from mmm_toolkit.identify.thresholds import fit_decision_thresholds
-from mmm_toolkit.spec.loader import load_document
+from mmm_toolkit.spec.loader import load_model_document
 from mmm_toolkit.validate import validate_document
 
 
@@ -112,7 +112,7 @@ def fit_participant(
     """Fit one participant (see the module docstring)."""
     started = time.perf_counter()
     options = options or FitOptions()
-    document = load_document(model_path)
+    document = load_model_document(model_path)
     report = validate_document(document, variants)
     if report.spec is None:
         raise SpecError(list(report.problems))

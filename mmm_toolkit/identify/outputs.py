@@ -18,7 +18,7 @@ from mmm_toolkit.identify.edits import FITTED_VARIANT, ModelEdit, merged_base, w
 from mmm_toolkit.identify.fit import FitOutcome
 from mmm_toolkit.identify.fitting import ModelFit
 from mmm_toolkit.identify.simplify import DESCRIPTION
-from mmm_toolkit.spec.loader import load_document
+from mmm_toolkit.spec.loader import load_model_document
 
 FIT_FILE, MODEL_FILE, PARAMETERS_FILE = "fit.json", "model.yaml", "parameters.yaml"
 
@@ -156,7 +156,7 @@ def write_outputs(outcome: FitOutcome, directory: Path) -> list[Path]:
 
 
 def _write_model(outcome: FitOutcome, path: Path) -> None:
-    base = merged_base(load_document(outcome.model_path), outcome.variants)
+    base = merged_base(load_model_document(outcome.model_path), outcome.variants)
     edit = outcome.simplified.edit if outcome.simplified else ModelEdit(base.data)
     document = with_variant(base, edit, DESCRIPTION) if edit.changes else base
     given = ", ".join(outcome.variants) or "none"

@@ -1,9 +1,15 @@
-"""A YAML loader that keeps the line and column of every node, so problems name `file:line:col`."""
+"""A YAML loader that keeps the line and column of every node, so problems name `file:line:col`.
+
+Model files are also found by the name of a shipped model (`chess_nao`): the package copy under
+``mmm_toolkit/models/`` is what a name resolves to, installed or not; the repository's top-level
+``models/`` holds identical files for readers (a test keeps them equal).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +18,9 @@ import yaml
 from mmm_toolkit.errors import InputUnreadableError, Location
 
 NodePath = tuple[str | int, ...]
+
+#: The extension of shipped model files.
+MODEL_SUFFIX = ".yaml"
 
 #: Most nodes one file may expand to; aliases can repeat a subtree exponentially often.
 MAX_NODES = 200_000
@@ -156,3 +165,35 @@ def read_text(path: str | Path) -> str:
 def load_document(path: str | Path) -> Document:
     """Read and parse one YAML file."""
     return parse_document(read_text(path), str(path))
+
+
+def shipped_directory() -> Path:
+    """The package's directory of shipped models (a plain directory: the package is not zipped)."""
+    return Path(str(resources.files("mmm_toolkit").joinpath("models")))
+
+
+def shipped_names() -> list[str]:
+    """The names of the shipped models, sorted."""
+    return sorted(path.stem for path in shipped_directory().glob(f"*{MODEL_SUFFIX}"))
+
+
+def resolve_model(reference: str | Path) -> Path:
+    """A model file: `reference` itself when it exists, else the shipped model of that name.
+
+    A reference with a directory part is a path only (read_text says it is missing).
+    """
+    path = Path(reference)
+    if path.exists() or path.name != str(reference):
+        return path
+    shipped = shipped_directory() / f"{reference}{MODEL_SUFFIX}"
+    if shipped.is_file():
+        return shipped
+    names = ", ".join(shipped_names()) or "none"
+    raise InputUnreadableError(
+        f"{reference}: no such file, nor a shipped model (shipped models: {names})"
+    )
+
+
+def load_model_document(reference: str | Path) -> Document:
+    """Read and parse a model file, given by path or by the name of a shipped model."""
+    return load_document(resolve_model(reference))
