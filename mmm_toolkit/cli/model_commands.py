@@ -7,10 +7,13 @@ import json
 import math
 import re
 import sys
+import textwrap
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+import yaml
 
 from mmm_toolkit.errors import InputUnreadableError, Location, OutputError, Problem, Severity
 from mmm_toolkit.spec.loader import load_model_document, shipped_names
@@ -195,6 +198,13 @@ def _register_params(subparsers: Subparsers) -> None:
     _add_variant_option(parser)
     _add_format_option(parser)
     parser.add_argument("--all", action="store_true", help="list fixed parameters too")
+    parser.add_argument(
+        "--template",
+        action="store_true",
+        help="write a parameter file instead (every estimated parameter at its initial value, "
+        "as `mmm simulate --params` reads it)",
+    )
+    parser.add_argument("-o", "--output", metavar="P.yaml", help="with --template: write to P.yaml")
     parser.set_defaults(func=_params)
 
 
@@ -241,11 +251,7 @@ def parameter_summary(table: Sequence[ParameterInfo]) -> str:
     perception = sum(p.group is Group.PERCEPTION for p in estimated)
     cognition = sum(p.group is Group.COGNITION for p in estimated)
     decision = [p for p in estimated if p.group is Group.DECISION]
-    noun = (
-        "decision threshold"
-        if all(p.id.endswith(" : threshold") for p in decision)
-        else "decision parameter"
-    )
+    noun = "decision threshold" if all(p.is_threshold for p in decision) else "decision parameter"
     fixed = sum(not p.estimate for p in table)
     return (
         f"{_plural(perception + cognition, 'estimated parameter')} ({perception} perception, "
@@ -258,11 +264,50 @@ def _json_safe(value: object) -> object:
     return None if isinstance(value, float) and not math.isfinite(value) else value
 
 
+class _QuotedDumper(yaml.SafeDumper):
+    """Writes every string double-quoted: ids hold `<-`, `:` and brackets."""
+
+
+_QuotedDumper.add_representer(
+    str, lambda dumper, text: dumper.represent_scalar("tag:yaml.org,2002:str", text, style='"')
+)
+
+
+def parameter_template(table: Sequence[ParameterInfo], source: str) -> str:
+    """A parameter file, `parameters:` and `thresholds:`: the estimated ones at initial values."""
+    estimated = [p for p in table if p.estimate]
+    sections = {
+        "parameters": {p.id: p.initial for p in estimated if not p.is_threshold},
+        "thresholds": {p.id: p.initial for p in estimated if p.is_threshold},
+    }
+    header = (
+        f"# Parameter values of {source}: every estimated parameter at its initial value.\n"
+        f"# Bounds and scales: mmm params {source}. Read by mmm simulate --params.\n"
+    )
+    body = "".join(
+        f"{name}:\n"
+        + textwrap.indent(yaml.dump(values, Dumper=_QuotedDumper, sort_keys=False), "  ")
+        for name, values in sections.items()
+        if values
+    )
+    return header + body
+
+
 def _params(args: argparse.Namespace) -> int:
     spec = _load_spec(args.file, args.variant)
     if spec is None:
         return 1
     table = parameter_table(spec)
+    if args.template:
+        source = " ".join([args.file, *(f"--variant {v}" for v in args.variant)])
+        text = parameter_template(table, source)
+        if args.output:
+            write_text(args.output, text)
+            count = sum(p.estimate for p in table)
+            print(f"{args.output}: {_plural(count, 'estimated parameter')} at initial values")
+        else:
+            sys.stdout.write(text)
+        return 0
     shown = table if args.all else [p for p in table if p.estimate]
     if args.format == "json":
         rows = [{k: _json_safe(v) for k, v in p.as_dict().items()} for p in shown]

@@ -25,7 +25,13 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     parser.add_argument("file", help="model file (YAML) or shipped model name")
     parser.add_argument("--variant", action="append", default=[], help="variant (repeatable)")
-    parser.add_argument("--params", required=True, help="parameter values by id (YAML)")
+    values = parser.add_mutually_exclusive_group(required=True)
+    values.add_argument(
+        "--params", help="parameter values by id (YAML; `mmm params FILE --template` starts one)"
+    )
+    values.add_argument(
+        "--use-initial", action="store_true", help="every parameter at its initial value"
+    )
     parser.add_argument("--inputs", required=True, help="inputs table (CSV/Parquet), a row a step")
     parser.add_argument(
         "--session",
@@ -58,7 +64,11 @@ def run_simulate(args: argparse.Namespace) -> int:
 
     loaded = load_model(args.file, args.variant)
     model = loaded.compile()
-    theta = model.parameter_vector(read_parameter_file(args.params))
+    theta = (
+        model.nominal
+        if args.use_initial
+        else model.parameter_vector(read_parameter_file(args.params))
+    )
     table = read_table(args.inputs)
     if args.session is not None:
         table = session_points(table, args.session, args.inputs)
@@ -120,7 +130,7 @@ def _write_meta(
         "tool": f"mmm-toolkit {__version__}",
         "model": str(args.file),
         "variants": list(args.variant),
-        "parameters": str(args.params),
+        "parameters": "initial values" if args.use_initial else str(args.params),
         "inputs": str(args.inputs),
         "session": args.session,
         "initial_state": args.initial_state,

@@ -44,6 +44,11 @@ class ParameterInfo:
     estimate: bool
     path: NodePath
 
+    @property
+    def is_threshold(self) -> bool:
+        """An intention's threshold (a parameter file lists these under `thresholds:`)."""
+        return self.group is Group.DECISION and self.path[-1:] == ("threshold",)
+
     def as_dict(self) -> dict[str, object]:
         return {
             "id": self.id,
