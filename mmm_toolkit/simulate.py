@@ -91,7 +91,8 @@ def resolve_normalization(
 
 
 def divisor_vector(model: CompiledModel, normalization: Mapping[str, float] | None) -> FloatArray:
-    divisors = np.ones(len(model.inputs.ids))
+    """The divisor of every input: declared fixed ones, the given ones of `participant_max`."""
+    divisors = model.inputs.fixed_divisor.copy()
     normalization = input_ids(model, normalization)
     unknown = sorted(set(normalization) - set(model.inputs.ids))
     if unknown:

@@ -26,6 +26,7 @@ from mmm_toolkit.spec.model import (
     STATE_KINDS,
     Access,
     Comparison,
+    FixedDivisor,
     Kind,
     ModelSpec,
     Normalization,
@@ -77,6 +78,15 @@ class _Lowering:
                     for v, b in zip(variables, boolean, strict=True)
                 ],
                 dtype=bool,
+            ),
+            fixed_divisor=np.array(
+                [
+                    v.normalize.divide_by
+                    if isinstance(v.normalize, FixedDivisor) and not b
+                    else 1.0
+                    for v, b in zip(variables, boolean, strict=True)
+                ],
+                dtype=np.float64,
             ),
             keep_last=np.array([v.access is Access.KEEP_LAST for v in variables], dtype=bool),
             captured_by=as_index(

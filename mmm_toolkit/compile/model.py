@@ -91,7 +91,8 @@ class DecisionTable:
 class InputTable:
     ids: tuple[str, ...]
     boolean: BoolArray
-    normalize: BoolArray
+    normalize: BoolArray  # divided by the participant's maximum (a normalization mapping)
+    fixed_divisor: FloatArray  # the declared `divide_by`, 1 for the others
     keep_last: BoolArray
     captured_by: IntArray  # column of the capture flag, -1 for none
     read: BoolArray  # read by rational reasoning or as a capture flag

@@ -10,7 +10,7 @@ from __future__ import annotations
 from enum import StrEnum
 from typing import Annotated, Any, Literal, get_args
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, Tag
 
 FORMAT_VERSION = 1
 
@@ -131,6 +131,23 @@ class Normalization(StrEnum):
     PARTICIPANT_MAX = "participant_max"
 
 
+class FixedDivisor(StrictModel):
+    """A normalization by a known scale: the input divided by `divide_by` (pain / 10)."""
+
+    divide_by: float = Field(gt=0, allow_inf_nan=False, description="The positive divisor.")
+
+
+def _normalization_form(value: Any) -> str:
+    """A mapping is a fixed divisor, anything else names a rule: one branch's errors only."""
+    return "divisor" if isinstance(value, dict | FixedDivisor) else "rule"
+
+
+InputNormalization = Annotated[
+    Annotated[Normalization, Tag("rule")] | Annotated[FixedDivisor, Tag("divisor")],
+    Discriminator(_normalization_form),
+]
+
+
 class TeacherForcing(StrictModel):
     """The value a hidden state takes when the states are reset to a data point's answers.
 
@@ -187,8 +204,10 @@ class Variable(StrictModel):
     captured_by: str | None = Field(
         None, description="Inputs with keep_last access: boolean input that flags a capture."
     )
-    normalize: Normalization = Field(
-        Normalization.NONE, description="Inputs: divide by the participant's maximum."
+    normalize: InputNormalization = Field(
+        Normalization.NONE,
+        description="Inputs: none, participant_max (divide by the participant's maximum) or "
+        "{divide_by: D} (divide by the fixed D).",
     )
     recorded_only: bool = Field(
         False, description="Inputs: recorded in the data but not used by this model."
