@@ -8,12 +8,14 @@ scheduled weights dashed with their piece count, fixed links thin grey, estimate
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import networkx as nx
+import numpy as np
 
+from mmm_toolkit.compile.model import BoolArray, FloatArray
 from mmm_toolkit.errors import OutputError
 from mmm_toolkit.graph import LAYER_OF_KIND
 from mmm_toolkit.spec.model import MODULE_OF_KIND, Kind, Module
@@ -64,9 +66,17 @@ def edge_style(data: dict[str, Any]) -> EdgeStyle:
     return EdgeStyle(FIXED_COLOUR, 0.6, False, "")
 
 
+#: Kinds that share their names with the input or belief they derive from: labelled with the
+#: kind, so that `rpk: game_difficulty`, `pk: ...` and `bias: ...` differ.
+PREFIXED_KINDS = frozenset({Kind.RPK, Kind.PK, Kind.BIAS})
+
+
 def node_label(node: str) -> str:
-    """The name part of an id; the kind is shown by the colour and the column."""
-    return node.partition(".")[2] or node
+    """The name part of an id, after the kind for rpk, pk and bias (else colour and column)."""
+    kind, _, name = node.partition(".")
+    if not name:
+        return node
+    return f"{kind}: {name}" if kind in PREFIXED_KINDS else name
 
 
 def layers(graph: nx.DiGraph) -> dict[int, list[str]]:
@@ -223,7 +233,7 @@ def _draw_modules(axes: Any, graph: nx.DiGraph, pos: dict[str, tuple[float, floa
 def _draw_nodes(
     graph: nx.DiGraph, pos: dict[str, tuple[float, float]], axes: Any
 ) -> dict[str, Any]:
-    """Nodes as rounded label boxes; returns the Text artists, whose boxes clip the arrows."""
+    """Nodes as rounded label boxes; returns the Text artists (their boxes are measured)."""
     texts: dict[str, Any] = {}
     for node, data in graph.nodes(data=True):
         measured = bool(data.get("measured"))
@@ -243,52 +253,157 @@ def _draw_nodes(
             ax=axes,
         )
         texts.update(drawn)
-    # Below the arrows: a text positions its box when drawn, and the arrows are clipped by
-    # those boxes, so the boxes must be drawn first in every rendering pass.
     for text in texts.values():
-        text.set_zorder(1.5)
+        text.set_zorder(3)  # over the links, which end at the box edges anyway
     return texts
 
 
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned rectangle in data coordinates."""
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+
+    def overlaps(self, other: Box) -> bool:
+        return (
+            self.x0 < other.x1 and other.x0 < self.x1 and self.y0 < other.y1 and other.y0 < self.y1
+        )
+
+    def contains(self, points: FloatArray) -> BoolArray:
+        x, y = points[:, 0], points[:, 1]
+        inside: BoolArray = (x > self.x0) & (x < self.x1) & (y > self.y0) & (y < self.y1)
+        return inside
+
+    def grown(self, margin_x: float, margin_y: float) -> Box:
+        return Box(self.x0 - margin_x, self.y0 - margin_y, self.x1 + margin_x, self.y1 + margin_y)
+
+
+@dataclass
+class Layout:
+    """Where everything of a rendered diagram is, in data coordinates (checked by the tests)."""
+
+    nodes: dict[str, Box] = field(default_factory=dict)
+    edges: dict[tuple[str, str], FloatArray] = field(default_factory=dict)  # polyline (n, 2)
+    labels: dict[tuple[str, str], Box] = field(default_factory=dict)
+
+
+#: Bends tried for a link, in order: straight first, then ever stronger either way. A link
+#: takes the first that passes no other node (links back to an earlier column start bent).
+_BENDS = (0.0, 0.12, -0.12, 0.25, -0.25, 0.4, -0.4, 0.55, -0.55, 0.75, -0.75, 1.0, -1.0)
+_SAMPLES = 120
+#: Where along a link its label may sit, tried in order.
+_LABEL_SPOTS = (0.5, 0.4, 0.6, 0.3, 0.7, 0.2, 0.8, 0.15, 0.85)
+
+
+def _data_box(extent: Any, axes: Any) -> Box:
+    (x0, y0), (x1, y1) = axes.transData.inverted().transform(extent.get_points())
+    return Box(min(x0, x1), min(y0, y1), max(x0, x1), max(y0, y1))
+
+
+def _curve(start: FloatArray, end: FloatArray, bend: float, scale: FloatArray) -> FloatArray:
+    """A quadratic Bezier from start to end bulging by `bend` times the length, sampled.
+
+    The bulge is perpendicular in inches (`scale` = inches per data unit), so it looks the
+    same however the axes are stretched.
+    """
+    a, b = start * scale, end * scale
+    delta = b - a
+    control = (a + b) / 2 + bend * np.array([-delta[1], delta[0]])
+    t = np.linspace(0.0, 1.0, _SAMPLES)[:, None]
+    points = (1 - t) ** 2 * a + 2 * t * (1 - t) * control + t**2 * b
+    result: FloatArray = points / scale
+    return result
+
+
+def _clipped(points: FloatArray, source: Box, target: Box) -> FloatArray:
+    """The part of a sampled link between the source box and the target box."""
+    first = int(np.argmin(source.contains(points)))
+    inside_target = target.contains(points)
+    last = len(points) - 1 - int(np.argmin(inside_target[::-1]))
+    return points[first : last + 1] if last > first else points[[first, last]]
+
+
+def _route(
+    edge: tuple[str, str], boxes: dict[str, Box], pos: dict[str, tuple[float, float]], scale: Any
+) -> FloatArray:
+    """The first bend whose link passes no node but its ends; the least crowded if none."""
+    source, target = edge
+    start, end = np.array(pos[source]), np.array(pos[target])
+    # A little clearance around the boxes: a link grazing a box reads as entering it.
+    others = [box.grown(0.04, 0.08) for node, box in boxes.items() if node not in edge]
+    bends = _BENDS if end[0] > start[0] else _BENDS[1:]
+    best: tuple[int, FloatArray] | None = None
+    for bend in bends:
+        path = _clipped(_curve(start, end, bend, scale), boxes[source], boxes[target])
+        hits = sum(bool(box.contains(path).any()) for box in others)
+        if hits == 0:
+            return path
+        if best is None or hits < best[0]:
+            best = (hits, path)
+    assert best is not None
+    return best[1]
+
+
 def _draw_edges(
-    graph: nx.DiGraph, pos: dict[str, tuple[float, float]], axes: Any, texts: dict[str, Any]
+    graph: nx.DiGraph, pos: dict[str, tuple[float, float]], axes: Any, layout: Layout
 ) -> None:
+    from matplotlib.patches import FancyArrowPatch
+    from matplotlib.path import Path as MplPath
+
+    scale = _inches_per_unit(axes)
     for source, target, data in graph.edges(data=True):
         style = edge_style(data)
-        (x0, y0), (x1, y1) = pos[source], pos[target]
-        # Links back to an earlier column (feedback through the bias) bend more, to stay
-        # clear of the columns they pass.
-        bend = 0.35 if x1 <= x0 else 0.08
-        axes.annotate(
-            "",
-            xy=(x1, y1),
-            xytext=(x0, y0),
-            zorder=2,
-            arrowprops={
-                "arrowstyle": "-|>",
-                "color": style.colour,
-                "linewidth": style.width,
-                "linestyle": "--" if style.dashed else "-",
-                "connectionstyle": f"arc3,rad={bend}",
-                "patchA": texts[source].get_bbox_patch(),
-                "patchB": texts[target].get_bbox_patch(),
-                "shrinkA": 1,
-                "shrinkB": 1,
-                "mutation_scale": 9,
-            },
+        points = _route((source, target), layout.nodes, pos, scale)
+        layout.edges[(source, target)] = points
+        axes.add_patch(
+            FancyArrowPatch(
+                path=MplPath(points),
+                arrowstyle="-|>",
+                color=style.colour,
+                linewidth=style.width,
+                linestyle="--" if style.dashed else "-",
+                mutation_scale=9,
+                zorder=2,
+            )
         )
         if style.label:
-            axes.text(
-                (x0 + x1) / 2,
-                (y0 + y1) / 2,
-                style.label,
-                fontsize=6,
-                color=style.colour,
-                ha="center",
-                va="center",
-                zorder=4,
-                bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.8},
-            )
+            _draw_label(axes, (source, target), style, layout)
+
+
+def _inches_per_unit(axes: Any) -> FloatArray:
+    figure = axes.get_figure()
+    width, height = axes.get_position().size * figure.get_size_inches()
+    (x0, x1), (y0, y1) = axes.get_xlim(), axes.get_ylim()
+    return np.array([width / (x1 - x0), height / (y1 - y0)])
+
+
+def _draw_label(axes: Any, edge: tuple[str, str], style: EdgeStyle, layout: Layout) -> None:
+    """The label at the first spot along the link where it covers no node and no label."""
+    points = layout.edges[edge]
+    text = axes.text(
+        0, 0, style.label, fontsize=6, color=style.colour, ha="center", va="center", zorder=4,
+        bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.8},
+    )  # fmt: skip
+    taken = [*layout.nodes.values(), *layout.labels.values()]
+    chosen: Box | None = None
+    for spot in _LABEL_SPOTS:
+        x, y = points[round(spot * (len(points) - 1))]
+        text.set_position((x, y))
+        axes.get_figure().draw_without_rendering()
+        box = _data_box(text.get_bbox_patch().get_window_extent(), axes)
+        if chosen is None:
+            chosen = box
+        if not any(box.overlaps(other) for other in taken):
+            chosen = box
+            break
+    else:
+        x, y = points[len(points) // 2]
+        text.set_position((x, y))
+    assert chosen is not None
+    layout.labels[edge] = chosen
 
 
 def _legend_handles(graph: nx.DiGraph) -> list[Any]:
@@ -310,13 +425,12 @@ def _legend_handles(graph: nx.DiGraph) -> list[Any]:
     return handles
 
 
-def render(graph: nx.DiGraph, path: Path, image_format: str = "svg") -> None:
-    """Draw the diagram with matplotlib into an SVG or PNG file."""
+def render(graph: nx.DiGraph, path: Path, image_format: str = "svg") -> Layout:
+    """Draw the diagram with matplotlib into an SVG or PNG file; return where things are."""
     figure, axes = _figure(graph)
     pos = positions(graph)
     _draw_modules(axes, graph, pos)
     texts = _draw_nodes(graph, pos, axes)
-    _draw_edges(graph, pos, axes, texts)
     axes.legend(
         handles=_legend_handles(graph),
         loc="upper center",
@@ -327,7 +441,14 @@ def render(graph: nx.DiGraph, path: Path, image_format: str = "svg") -> None:
     )
     axes.set_title(str(graph.graph.get("name") or ""), fontsize=12, pad=14)
     figure.tight_layout()
+    # The boxes are measured once the layout is final: links and labels avoid them.
+    figure.draw_without_rendering()
+    layout = Layout(
+        {n: _data_box(t.get_bbox_patch().get_window_extent(), axes) for n, t in texts.items()}
+    )
+    _draw_edges(graph, pos, axes, layout)
     figure.savefig(path, format=image_format, bbox_inches="tight")
+    return layout
 
 
 def check_suffix(path: str | Path) -> str:
