@@ -14,7 +14,7 @@ import networkx as nx
 from mmm_toolkit.compile import CompiledModel, compile_model
 from mmm_toolkit.errors import SpecError
 from mmm_toolkit.graph import build_diagram
-from mmm_toolkit.spec.loader import MODEL_FILE, load_document
+from mmm_toolkit.spec.loader import load_model_document
 from mmm_toolkit.spec.model import ModelSpec
 from mmm_toolkit.spec.parameters import ParameterInfo, parameter_table
 from mmm_toolkit.validate import ValidationReport, validate_document
@@ -45,7 +45,7 @@ def validate_file(path: str | Path, variants: Sequence[str] = ()) -> ValidationR
 
     Raises InputUnreadableError when the file cannot be read.
     """
-    return validate_document(load_document(path, MODEL_FILE), variants)
+    return validate_document(load_model_document(path), variants)
 
 
 def load_model(path: str | Path, variants: Sequence[str] = ()) -> LoadedModel:
@@ -54,7 +54,7 @@ def load_model(path: str | Path, variants: Sequence[str] = ()) -> LoadedModel:
     Of the variants not applied, only the overlays' form is checked (`validate_file` checks
     each one applied alone when none is named).
     """
-    report = validate_document(load_document(path), variants, every_variant=False)
+    report = validate_document(load_model_document(path), variants, every_variant=False)
     if report.spec is None:
         raise SpecError(list(report.problems))
     return LoadedModel(report.spec, str(path), tuple(variants), report)

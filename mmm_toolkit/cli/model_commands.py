@@ -1,4 +1,4 @@
-"""Commands on model files: validate, params, diagram, schema."""
+"""Commands on model files: validate, params, diagram, schema, and the shipped models."""
 
 from __future__ import annotations
 
@@ -6,12 +6,15 @@ import argparse
 import json
 import re
 import sys
+import textwrap
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING
 
+import yaml
+
 from mmm_toolkit.errors import InputUnreadableError, Location, Problem, Severity
-from mmm_toolkit.spec.loader import MODEL_FILE, load_document
+from mmm_toolkit.spec.loader import load_model_document, shipped_names
 from mmm_toolkit.spec.model import ModelSpec
 from mmm_toolkit.spec.parameters import Group, ParameterInfo, parameter_table
 from mmm_toolkit.validate import ValidationReport, validate_document
@@ -22,11 +25,12 @@ if TYPE_CHECKING:
 
 
 def register(subparsers: Subparsers) -> None:
-    """Add `validate`, `params`, `diagram` and `schema`."""
+    """Add `validate`, `params`, `diagram`, `schema` and `models`."""
     _register_validate(subparsers)
     _register_params(subparsers)
     _register_diagram(subparsers)
     _register_schema(subparsers)
+    _register_models(subparsers)
 
 
 def _add_variant_option(parser: argparse.ArgumentParser) -> None:
@@ -62,7 +66,9 @@ def _register_validate(subparsers: Subparsers) -> None:
             "has errors, 2 when one cannot be read."
         ),
     )
-    parser.add_argument("files", nargs="+", metavar="FILE", help="model YAML file")
+    parser.add_argument(
+        "files", nargs="+", metavar="FILE", help="model YAML file or shipped model name"
+    )
     _add_variant_option(parser)
     _add_format_option(parser)
     parser.set_defaults(func=_validate)
@@ -131,7 +137,7 @@ def validate_file(
     file: str, variants: Sequence[str], every_variant: bool = True
 ) -> ValidationReport:
     """As api.validate_file, without importing the compiler: these commands never compile."""
-    return validate_document(load_document(file, MODEL_FILE), variants, every_variant)
+    return validate_document(load_model_document(file), variants, every_variant)
 
 
 def validate_one(file: str, variants: Sequence[str]) -> FileResult:
@@ -189,10 +195,17 @@ def _register_params(subparsers: Subparsers) -> None:
             "search scale and whether it is estimated. Exit 1 when the model is invalid."
         ),
     )
-    parser.add_argument("file", metavar="FILE", help="model YAML file")
+    parser.add_argument("file", metavar="FILE", help="model YAML file or shipped model name")
     _add_variant_option(parser)
     _add_format_option(parser)
     parser.add_argument("--all", action="store_true", help="list fixed parameters too")
+    parser.add_argument(
+        "--template",
+        action="store_true",
+        help="write a parameter file instead (every estimated parameter at its initial value, "
+        "as `mmm simulate --params` reads it)",
+    )
+    parser.add_argument("-o", "--output", metavar="P.yaml", help="with --template: write to P.yaml")
     parser.set_defaults(func=_params)
 
 
@@ -239,11 +252,7 @@ def parameter_summary(table: Sequence[ParameterInfo]) -> str:
     perception = sum(p.group is Group.PERCEPTION for p in estimated)
     cognition = sum(p.group is Group.COGNITION for p in estimated)
     decision = [p for p in estimated if p.group is Group.DECISION]
-    noun = (
-        "decision threshold"
-        if all(p.id.endswith(" : threshold") for p in decision)
-        else "decision parameter"
-    )
+    noun = "decision threshold" if all(p.is_threshold for p in decision) else "decision parameter"
     fixed = sum(not p.estimate for p in table)
     return (
         f"{_plural(perception + cognition, 'estimated parameter')} ({perception} perception, "
@@ -251,11 +260,52 @@ def parameter_summary(table: Sequence[ParameterInfo]) -> str:
     )
 
 
+class _QuotedDumper(yaml.SafeDumper):
+    """Writes every string double-quoted: ids hold `<-`, `:` and brackets."""
+
+
+_QuotedDumper.add_representer(
+    str, lambda dumper, text: dumper.represent_scalar("tag:yaml.org,2002:str", text, style='"')
+)
+
+
+def parameter_template(table: Sequence[ParameterInfo], source: str) -> str:
+    """A parameter file, `parameters:` and `thresholds:`: the estimated ones at initial values."""
+    estimated = [p for p in table if p.estimate]
+    sections = {
+        "parameters": {p.id: p.initial for p in estimated if not p.is_threshold},
+        "thresholds": {p.id: p.initial for p in estimated if p.is_threshold},
+    }
+    header = (
+        f"# Parameter values of {source}: every estimated parameter at its initial value.\n"
+        f"# Bounds and scales: mmm params {source}. Read by mmm simulate --params.\n"
+    )
+    body = "".join(
+        f"{name}:\n"
+        + textwrap.indent(yaml.dump(values, Dumper=_QuotedDumper, sort_keys=False), "  ")
+        for name, values in sections.items()
+        if values
+    )
+    return header + body
+
+
 def _params(args: argparse.Namespace) -> int:
     spec = _load_spec(args.file, args.variant)
     if spec is None:
         return 1
     table = parameter_table(spec)
+    if args.template:
+        source = " ".join([args.file, *(f"--variant {v}" for v in args.variant)])
+        text = parameter_template(table, source)
+        if args.output:
+            from mmm_toolkit.output import write_text_atomically
+
+            write_text_atomically(args.output, text)
+            count = sum(p.estimate for p in table)
+            print(f"{args.output}: {_plural(count, 'estimated parameter')} at initial values")
+        else:
+            sys.stdout.write(text)
+        return 0
     shown = table if args.all else [p for p in table if p.estimate]
     if args.format == "json":
         # Validation leaves only finite numbers, so the output is strict JSON.
@@ -280,7 +330,7 @@ def _register_diagram(subparsers: Subparsers) -> None:
             "extension is not supported."
         ),
     )
-    parser.add_argument("file", metavar="FILE", help="model YAML file")
+    parser.add_argument("file", metavar="FILE", help="model YAML file or shipped model name")
     _add_variant_option(parser)
     parser.add_argument(
         "-o", "--output", required=True, metavar="OUT", help="out.svg, out.png or out.dot"
@@ -328,4 +378,49 @@ def _schema(args: argparse.Namespace) -> int:
         write_text_atomically(args.output, text)
     else:
         sys.stdout.write(text)
+    return 0
+
+
+# --- models --------------------------------------------------------------------------------
+
+
+def _register_models(subparsers: Subparsers) -> None:
+    parser = subparsers.add_parser(
+        "models",
+        help="list the shipped models (usable by name wherever a model file is asked for)",
+        description=(
+            "List the models shipped with the package: name, description and variants. Every "
+            "command that takes a model file also takes one of these names."
+        ),
+    )
+    _add_format_option(parser)
+    parser.set_defaults(func=_models)
+
+
+@dataclass(frozen=True)
+class ShippedModel:
+    """What `mmm models` shows of one shipped model."""
+
+    name: str
+    description: str
+    variants: tuple[str, ...]
+
+    def as_text(self) -> str:
+        variants = ", ".join(self.variants) or "none"
+        return f"{self.name}: {self.description}\n  variants: {variants}"
+
+
+def shipped_model(name: str) -> ShippedModel:
+    """The listing of one shipped model, read from its file (shipped files are valid)."""
+    data = load_model_document(name).data
+    description = " ".join(str(data["model"].get("description", "")).split())
+    return ShippedModel(name, description, tuple(data.get("variants") or {}))
+
+
+def _models(args: argparse.Namespace) -> int:
+    models = [shipped_model(name) for name in shipped_names()]
+    if args.format == "json":
+        print(json.dumps([asdict(m) for m in models], indent=2))
+    else:
+        print("\n".join(m.as_text() for m in models))
     return 0

@@ -25,9 +25,15 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         description="Free run of a model over the rows of an inputs table (one row per step), "
         "with optional resets of the states to measured values.",
     )
-    parser.add_argument("file", help="model file (YAML)")
+    parser.add_argument("file", help="model file (YAML) or shipped model name")
     parser.add_argument("--variant", action="append", default=[], help="variant (repeatable)")
-    parser.add_argument("--params", required=True, help="parameter values by id (YAML)")
+    values = parser.add_mutually_exclusive_group(required=True)
+    values.add_argument(
+        "--params", help="parameter values by id (YAML; `mmm params FILE --template` starts one)"
+    )
+    values.add_argument(
+        "--use-initial", action="store_true", help="every parameter at its initial value"
+    )
     parser.add_argument("--inputs", required=True, help="inputs table (CSV/Parquet), a row a step")
     parser.add_argument(
         "--session",
@@ -69,7 +75,9 @@ def run_simulate(args: argparse.Namespace) -> int:
     table_suffix(output)  # before the work: a long run should not end in a name it cannot use
     loaded = load_model(args.file, args.variant)
     model = loaded.compile()
-    theta = parameter_theta(model, read_parameters(args.params))
+    theta = (
+        model.nominal if args.use_initial else parameter_theta(model, read_parameters(args.params))
+    )
     table = read_table(args.inputs, "an inputs table")
     lines = None
     if args.session is not None:
@@ -156,7 +164,7 @@ def _write_meta(
         "tool": f"mmm-toolkit {__version__}",
         "model": str(args.file),
         "variants": list(args.variant),
-        "parameters": str(args.params),
+        "parameters": "initial values" if args.use_initial else str(args.params),
         "inputs": str(args.inputs),
         "session": args.session,
         "initial_state": args.initial_state,
