@@ -11,7 +11,7 @@ OUT    ?= out
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[dev,control]'
+	$(BIN)/python -m pip install -q -e '.[dev,dask,naoqi]'
 	touch $(STAMP)
 
 SHARED ?= ../shared
