@@ -56,7 +56,7 @@ def test_a_simulation_reasons_on_the_divided_input(write_yaml: WriteYaml) -> Non
     ("normalize", "message"),
     [
         ("{divide_by: 0}", "'divide_by': input should be greater than 0"),
-        ("{divide_by: .inf}", "'divide_by': input should be a finite number"),
+        ("{divide_by: .inf}", "'divide_by' must be a finite number"),
         ("{divide: 3}", "missing required field 'divide_by'"),
         ("maximum", "'normalize': input should be 'none' or 'participant_max'"),
     ],

@@ -77,7 +77,7 @@ def test_write_yaml_and_write_sessions_go_through_a_temporary_file(
     old_yaml, old_csv = _old(tmp_path, "meta.yaml"), _old(tmp_path, "tidy.csv")
     monkeypatch.setattr(pd.DataFrame, "to_csv", lambda self, path, **_: _half_then_fail(path))
     with pytest.raises(Failure):
-        write_sessions(pd.DataFrame({"a": [1]}), old_csv)
+        write_sessions(pd.DataFrame({"a": ["text"]}), old_csv)
     monkeypatch.setattr(Path, "write_text", lambda self, *_, **__: _half_then_fail(self))
     with pytest.raises(Failure):
         write_yaml(old_yaml, {"a": 1})

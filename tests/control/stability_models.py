@@ -67,14 +67,17 @@ variables:
     concept: believed x
     range: [-1, 1]
     measured: true
+    question: {text: "x?"}
   emotion.e:
     concept: an emotion
     range: [-1, 1]
     measured: true
+    question: {text: "e?"}
   goal.g:
     concept: a goal
     range: [-1, 1]
     measured: true
+    question: {text: "g?"}
   constant.c:
     concept: a trait
     value: 1
