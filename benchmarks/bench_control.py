@@ -15,12 +15,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from bench_simulate import _best_of
+from machine import cpu_name
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.control.controller import Controller, Search
@@ -56,16 +56,6 @@ def _training() -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -88,7 +78,7 @@ def main() -> None:
     results = {
         "model": "chess_nao, variants simplified + bias_bored",
         "seed": SEED,
-        "cpu": _cpu(),
+        "cpu": cpu_name(),
         "baseline_step_us": step_us,
         "decision_us": decision_us,
         "horizon3_ms": horizon3_ms,

@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from machine import cpu_name
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.cli.main import main as mmm
@@ -37,16 +37,6 @@ from mmm_toolkit.identify.strategies import Budget, StageRunner, estimated_ids
 MODEL = Path(__file__).resolve().parents[1] / "models" / "chess_nao.yaml"
 VARIANTS = ["simplified", "bias_bored"]
 COHORT_SEED, SPLIT_SEED, START_SEED = 3, 0, 0
-
-
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.partition(":")[2].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def simulated_participant(folder: Path) -> Path:

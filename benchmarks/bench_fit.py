@@ -15,12 +15,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from machine import cpu_name
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.cli.main import main as mmm
@@ -38,16 +38,6 @@ from mmm_toolkit.identify.strategies import (
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "chess_nao.yaml"
 SEED = 20261216
-
-
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def _participant(folder: Path) -> Path:

@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import time
 from collections.abc import Callable
 from pathlib import Path
+
+from machine import cpu_name
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.identify.identifiability import check_identifiability, make_probe
@@ -37,16 +38,6 @@ def _best_of(function: Callable[[], object], repeats: int = 3) -> float:
     return best
 
 
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.partition(":")[2].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def measure(variants: list[str]) -> dict[str, float]:
     loaded = load_model(MODEL, variants)
     probe = make_probe(loaded, SEED)
@@ -60,7 +51,7 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     results = {
-        "cpu": _cpu(),
+        "cpu": cpu_name(),
         "seed": SEED,
         "complete": measure([]),
         "simplified_bias_bored": measure(["simplified", "bias_bored"]),

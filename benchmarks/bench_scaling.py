@@ -25,7 +25,6 @@ import argparse
 import contextlib
 import io
 import json
-import platform
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -35,6 +34,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import yaml
+from machine import cpu_name
 
 from mmm_toolkit import files
 from mmm_toolkit.api import load_model
@@ -346,21 +346,13 @@ def main() -> None:
         }
         results: dict[str, Any] = {name: runs[name]() for name in args.only}
     baseline = min(baseline_before, _baseline())
-    results["cpu"] = _cpu_name()
+    results["cpu"] = cpu_name()
     results["seed"] = SEED
     results["baseline_seconds"] = baseline
     results["ratios_to_baseline"] = _ratios(
         {k: v for k, v in results.items() if isinstance(v, dict)}, baseline
     )
     print(json.dumps(results) if args.json else json.dumps(results, indent=1))
-
-
-def _cpu_name() -> str:
-    with contextlib.suppress(OSError):
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.partition(":")[2].strip()
-    return platform.processor() or platform.machine()
 
 
 if __name__ == "__main__":

@@ -18,7 +18,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from bench_fit import MODEL, _best, _participant, cpu_name
+from bench_fit import MODEL, _best, _participant
+from machine import cpu_name
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.identify.dataset import load_dataset

@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import time
 from pathlib import Path
+
+from machine import cpu_name
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.contexts.chess.simulation import default_protocol, environment
@@ -24,16 +25,6 @@ from mmm_toolkit.participants import typical_sessions
 from mmm_toolkit.simulate import participant_maxima
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "chess_nao.yaml"
-
-
-def _cpu() -> str:
-    """The CPU's model name (Linux), else the machine type."""
-    cpuinfo = Path("/proc/cpuinfo")
-    if cpuinfo.is_file():
-        for line in cpuinfo.read_text().splitlines():
-            if line.startswith("model name"):
-                return line.partition(":")[2].strip()
-    return platform.machine()
 
 
 def main() -> None:
@@ -58,7 +49,7 @@ def main() -> None:
         **result.as_dict(),
         "seconds_per_set": seconds / args.sets,
         "seconds_per_set_without_certificate": uncertified / args.sets,
-        "cpu": _cpu(),
+        "cpu": cpu_name(),
     }
     if args.json:
         print(json.dumps(results))
