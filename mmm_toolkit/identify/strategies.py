@@ -155,7 +155,7 @@ def run_strategy(
     cognition_columns = [position[pid] for pid in cognition_ids]
     if strategy == "A":
         starts = draw_starts(joint, budget.starts, stage_seed(seed, 2), budget.design)
-        starts[:, perception_columns] = joint.search(fitted[perception.index])
+        starts[:, perception_columns] = perception.search(fitted[perception.index])
         return StrategyResult(
             strategy, (first, _stage("joint", joint, starts, residuals, run_stage))
         )

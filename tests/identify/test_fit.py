@@ -183,3 +183,19 @@ def test_a_rerun_resumes_from_the_checkpoints(toy_files: tuple[Path, Path], tmp_
     second = json.loads((tmp_path / FIT_FILE).read_text())
     assert second["parameters"] == first["parameters"]
     assert [p.stat().st_mtime_ns for p in chunks] == stamps  # reused, not recomputed
+
+
+@pytest.mark.parametrize("strategy", ["conventional", "A"])
+def test_every_strategy_reaches_the_same_fit(
+    toy_files: tuple[Path, Path], outcome: Any, strategy: str
+) -> None:
+    model_path, data_path = toy_files
+    other = fit_participant(
+        model_path,
+        [data_path],
+        options=FitOptions(strategy=strategy, simplify=False),  # type: ignore[arg-type]
+    )
+    assert other.first.mse("train") == pytest.approx(outcome.first.mse("train"), rel=1e-6)
+    mine = dict(zip(other.first.uncertainty.ids, other.first.uncertainty.value, strict=True))
+    best = dict(zip(outcome.first.uncertainty.ids, outcome.first.uncertainty.value, strict=True))
+    assert mine == pytest.approx(best, abs=1e-4)
