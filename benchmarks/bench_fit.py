@@ -13,14 +13,12 @@ across machines as ratios (wall / cost evaluation).
 
 from __future__ import annotations
 
-import argparse
-import json
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-from machine import cpu_name
+from machine import cpu_name, run_from_command_line
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.cli.main import main as mmm
@@ -106,16 +104,7 @@ def run(repeats: int) -> dict[str, object]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--json", action="store_true")
-    parser.add_argument("--repeats", type=int, default=3)
-    args = parser.parse_args()
-    result = run(args.repeats)
-    if args.json:
-        print(json.dumps(result, indent=2))
-        return
-    for key, value in result.items():
-        print(f"{key:28s} {value:.4g}" if isinstance(value, float) else f"{key:28s} {value}")
+    run_from_command_line(__doc__ or "", run, repeats=3)
 
 
 if __name__ == "__main__":

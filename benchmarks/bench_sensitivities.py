@@ -12,14 +12,12 @@ baseline one residual evaluation of the 100 starts. Best of `repeats` rounds aft
 
 from __future__ import annotations
 
-import argparse
-import json
 import tempfile
 from pathlib import Path
 
 import numpy as np
 from bench_fit import MODEL, _best, _participant
-from machine import cpu_name
+from machine import cpu_name, run_from_command_line
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.identify.dataset import load_dataset
@@ -73,16 +71,7 @@ def run(repeats: int) -> dict[str, object]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--json", action="store_true")
-    parser.add_argument("--repeats", type=int, default=5)
-    args = parser.parse_args()
-    result = run(args.repeats)
-    if args.json:
-        print(json.dumps(result, indent=2))
-        return
-    for key, value in result.items():
-        print(f"{key:30s} {value:.4g}" if isinstance(value, float) else f"{key:30s} {value}")
+    run_from_command_line(__doc__ or "", run, repeats=5)
 
 
 if __name__ == "__main__":

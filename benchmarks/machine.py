@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import argparse
+import json
 import platform
+from collections.abc import Callable
 from pathlib import Path
 
 
@@ -15,3 +18,17 @@ def cpu_name() -> str:
     except OSError:
         pass
     return platform.processor() or platform.machine()
+
+
+def run_from_command_line(doc: str, run: Callable[[int], dict[str, object]], repeats: int) -> None:
+    """`--json` and `--repeats N` for a benchmark whose `run(repeats)` returns its figures."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--repeats", type=int, default=repeats)
+    args = parser.parse_args()
+    result = run(args.repeats)
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return
+    for key, value in result.items():
+        print(f"{key:30s} {value:.4g}" if isinstance(value, float) else f"{key:30s} {value}")
