@@ -75,7 +75,9 @@ class DataPoints(_Strict):
 
 class EventRule(_Strict):
     action: str = Field(pattern=_ACTION_ID, description="The action that triggers the event.")
-    at: list[PointKind] = Field(min_length=1, description="Data-point kinds where it counts.")
+    at: list[PointKind] = Field(
+        min_length=1, description="Data-point kinds where it counts: `mid`, `end`, `timer`."
+    )
 
 
 class Events(_Strict):
@@ -89,8 +91,10 @@ class Events(_Strict):
 class Questionnaire(_Strict):
     """What is asked at one kind of row; ids the model does not measure are not asked."""
 
-    states: Literal["measured"] | list[str] = "measured"
-    actions: list[str] = Field(default_factory=list)
+    states: Literal["measured"] | list[str] = Field(
+        "measured", description="`measured` (every measured state) or a list of state ids."
+    )
+    actions: list[str] = Field(default_factory=list, description="Observed actions asked (0/1).")
 
     @model_validator(mode="after")
     def _check_ids(self) -> Questionnaire:
@@ -107,28 +111,36 @@ class SessionSpec(_Strict):
     groups: list[Annotated[int, Field(ge=0)]] = Field(
         min_length=1, description="Difficulty of each group."
     )
-    group_size: int | None = Field(None, ge=1)
-    max_episodes: int | None = Field(None, ge=1)
-    after_groups: AfterGroups | None = None
-    rewards: Rewards | None = None
-    data_points: DataPoints | None = None
+    group_size: int | None = Field(None, ge=1, description="Overrides the shared group_size.")
+    max_episodes: int | None = Field(None, ge=1, description="Overrides the shared max_episodes.")
+    after_groups: AfterGroups | None = Field(
+        None, description="Overrides the shared after_groups: `repeat` or `stop`."
+    )
+    rewards: Rewards | None = Field(None, description="Overrides the shared rewards.")
+    data_points: DataPoints | None = Field(None, description="Overrides the shared data_points.")
 
 
 class Protocol(_Strict):
     """A whole protocol file: shared settings, events, questionnaires and the sessions."""
 
     protocol: Literal[1] = Field(description="Format version of the protocol file.")
-    name: str
-    description: str = ""
+    name: str = Field(description="Short name of the protocol.")
+    description: str = Field("", description="What the participants go through, in plain words.")
     episode: str = Field("episode", description="What one episode is called (for reports).")
-    group_size: int = Field(ge=1)
-    max_episodes: int = Field(ge=1)
-    after_groups: AfterGroups = AfterGroups.REPEAT
-    rewards: Rewards = Rewards()
-    data_points: DataPoints = DataPoints()
-    events: Events = Events()
-    questionnaires: dict[RowKind, Questionnaire] = Field(default_factory=dict)
-    sessions: list[SessionSpec] = Field(min_length=1)
+    group_size: int = Field(ge=1, description="Consecutive episodes of one difficulty.")
+    max_episodes: int = Field(ge=1, description="At most this many episodes a session.")
+    after_groups: AfterGroups = Field(
+        AfterGroups.REPEAT,
+        description="When the groups run out: `repeat` them or `stop` the session.",
+    )
+    rewards: Rewards = Field(Rewards(), description="Rewards in each group of episodes.")
+    data_points: DataPoints = Field(DataPoints(), description="The data points of an episode.")
+    events: Events = Field(Events(), description="Actions that end a session or an episode.")
+    questionnaires: dict[RowKind, Questionnaire] = Field(
+        default_factory=dict,
+        description="What is asked at each row kind: `mid`, `end`, `timer`, `help`, `quit`.",
+    )
+    sessions: list[SessionSpec] = Field(min_length=1, description="The sessions, in order.")
 
     def session(self, number: int) -> SessionSpec:
         for spec in self.sessions:

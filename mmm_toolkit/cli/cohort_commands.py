@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import re
 import time
 from dataclasses import dataclass
-from importlib import import_module
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mmm_toolkit import __version__
-from mmm_toolkit.errors import ContextError, DataError, OutputError
+from mmm_toolkit.errors import DataError, OutputError
 
 if TYPE_CHECKING:
     from mmm_toolkit.compile.model import CompiledModel
@@ -23,7 +21,6 @@ if TYPE_CHECKING:
     Subparsers = argparse._SubParsersAction[argparse.ArgumentParser]
 
 COHORT_FILE = "cohort.yaml"
-_CONTEXT_NAME = re.compile(r"[a-z_][a-z0-9_]*")
 
 
 def register(subparsers: Subparsers) -> None:
@@ -47,7 +44,10 @@ def register(subparsers: Subparsers) -> None:
     parser.add_argument(
         "--protocol", type=Path, metavar="P.yaml", help="protocol file (default: the context's)"
     )
-    parser.add_argument("--context", help="context plug-in (default: the model's model.context)")
+    parser.add_argument(
+        "--context",
+        help="context plug-in (default: the model's environment section, else model.context)",
+    )
     parser.add_argument(
         "--answer-sd",
         type=float,
@@ -81,38 +81,15 @@ def seed_argument(text: str) -> int:
     return value
 
 
-def load_context(name: str) -> tuple[Environment, Protocol]:
-    """The environment and default protocol of `mmm_toolkit.contexts.<name>.simulation`."""
-    if not _CONTEXT_NAME.fullmatch(name):
-        raise ContextError(f"'{name}' is not a context name (lower-case letters, digits, _)")
-    module_name = f"mmm_toolkit.contexts.{name}.simulation"
-    try:
-        module = import_module(module_name)
-    except ModuleNotFoundError as error:
-        if error.name is None or not module_name.startswith(error.name):
-            raise
-        raise ContextError(
-            f"context '{name}' has no simulated participants ({module_name} not found)"
-        ) from None
-    factory, protocol = (
-        getattr(module, "environment", None),
-        getattr(module, "default_protocol", None),
-    )
-    if not (callable(factory) and callable(protocol)):
-        raise ContextError(f"{module_name} lacks environment() and default_protocol()")
-    return factory(), protocol()
-
-
 def run_simulate_cohort(args: argparse.Namespace) -> int:
     from mmm_toolkit.api import load_model
+    from mmm_toolkit.environment.context import simulation_context
     from mmm_toolkit.participants import AnswerModel, DrawRule, answer_scales, unused_protocol_ids
     from mmm_toolkit.protocol import load_protocol
 
     loaded = load_model(args.file, args.variant)
-    context = args.context or loaded.spec.model.context
-    if not context:
-        raise ContextError(f"{args.file}: the model names no model.context; give --context")
-    environment, protocol = load_context(context)
+    found = simulation_context(loaded.spec, args.context)
+    context, environment, protocol = found.name, found.environment, found.protocol
     if args.protocol:
         protocol = load_protocol(args.protocol)
     model = loaded.compile()

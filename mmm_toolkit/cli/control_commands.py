@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mmm_toolkit import __version__
-from mmm_toolkit.cli.cohort_commands import count_argument, load_context, seed_argument
+from mmm_toolkit.cli.cohort_commands import count_argument, seed_argument
 from mmm_toolkit.control.problem import ControlProblem
 from mmm_toolkit.errors import ContextError, OutputError
 
@@ -18,7 +18,9 @@ if TYPE_CHECKING:
     from mmm_toolkit.api import LoadedModel
     from mmm_toolkit.control.policies import Policy
     from mmm_toolkit.control.robots import Robot
-    from mmm_toolkit.control.session import ControlSessionFile, Fit
+    from mmm_toolkit.control.session import Fit
+    from mmm_toolkit.control.session_file import ControlSessionFile
+    from mmm_toolkit.environment.context import SimulationContext
     from mmm_toolkit.participants import ClosedLoopEnvironment
     from mmm_toolkit.protocol import Protocol
 
@@ -69,16 +71,14 @@ def run_control(args: argparse.Namespace) -> int:
     from mmm_toolkit.api import load_model
     from mmm_toolkit.control.embodied import RobotPolicy
     from mmm_toolkit.control.session import PolicySettings, make_policy, read_fit
-    from mmm_toolkit.control.session import read_session_file as read_file
+    from mmm_toolkit.environment.context import simulation_context
     from mmm_toolkit.participants import closed_loop
 
     fit = read_fit(args.fitted)
     loaded = load_model(args.file, fit.variants)
-    context = loaded.spec.model.context
-    if not context:
-        raise ContextError(f"{args.file}: the model names no model.context")
-    environment, protocol = load_context(context)
-    session, source = read_file(args.session_file, context)
+    found = simulation_context(loaded.spec)
+    environment, protocol = found.environment, found.protocol
+    session, source = found.control_session(loaded.spec, args.session_file)
     settings = PolicySettings(args.controller, args.horizon, args.robust, args.beam, args.seed)
     policy, problem = make_policy(loaded, fit, settings, session, protocol)
     meta = _meta(args, fit, session.session, source)
@@ -88,7 +88,7 @@ def run_control(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     try:
         if args.live:
-            return _live(args, loaded, policy, problem, session, meta)
+            return _live(args, loaded, found, policy, problem, session, meta)
         run = _Run(args, fit, policy, problem, session, closed_loop(environment), protocol, meta)
         return _simulated(run, started)
     finally:
@@ -195,28 +195,24 @@ def _truth_document(path: Path) -> dict[str, Any]:
 def _live(
     args: argparse.Namespace,
     loaded: LoadedModel,
+    found: SimulationContext,
     policy: Policy,
     problem: ControlProblem,
     session: ControlSessionFile,
     meta: dict[str, Any],
 ) -> int:
-    """A person in the context's terminal session (``contexts.<name>.terminal``)."""
+    """A person in the terminal: the declared session, or ``contexts.<name>.terminal``."""
     from mmm_toolkit.control.session import SESSIONS_FILE, decision_table, write_decisions
 
-    context = str(loaded.spec.model.context)
-    try:
-        terminal = import_module(f"mmm_toolkit.contexts.{context}.terminal")
-    except ModuleNotFoundError:
-        raise ContextError(f"context '{context}' has no live terminal session") from None
+    terminal = _terminal(found)
     out: Path = args.output
     sessions = out / SESSIONS_FILE
     if sessions.exists():
         raise OutputError(f"{sessions} exists; choose another output folder")
     out.mkdir(parents=True, exist_ok=True)
-    _, protocol = load_context(context)
     outcome, rows = terminal.controlled_session(
         loaded.spec,
-        protocol,
+        found.protocol,
         policy,
         participant=args.participant,
         session=session.session,
@@ -228,3 +224,13 @@ def _live(
     write_decisions(out, decisions, meta)
     print(f"{out}: {rows} rows, {decisions['decision'].nunique()} decisions, {outcome}")
     return 0
+
+
+def _terminal(found: SimulationContext) -> Any:
+    """The module whose ``controlled_session`` runs a live session in this context."""
+    if found.declared:
+        return import_module("mmm_toolkit.environment.terminal")
+    try:
+        return import_module(f"mmm_toolkit.contexts.{found.name}.terminal")
+    except ModuleNotFoundError:
+        raise ContextError(f"context '{found.name}' has no live terminal session") from None

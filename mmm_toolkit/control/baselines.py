@@ -12,7 +12,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from mmm_toolkit.control.policies import (
     ClosedLoopPolicy,
@@ -22,18 +21,9 @@ from mmm_toolkit.control.policies import (
     SessionView,
 )
 from mmm_toolkit.control.problem import ControlProblem
+from mmm_toolkit.control.session_file import RuleBasedRobot
 from mmm_toolkit.errors import ParameterError
 from mmm_toolkit.protocol import Protocol, expand_session
-
-
-class RuleBasedRobot(BaseModel):
-    """The constants of a model-free robot that cycles through difficulty levels."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    difficulty_order: list[int] = Field(min_length=1, description="Levels, in turn.")
-    seconds_per_level: float = Field(gt=0, description="How long each level lasts.")
-    reward_probability: float = Field(ge=0, le=1, description="Per episode, at its end.")
 
 
 class RuleBasedPolicy(ClosedLoopPolicy):

@@ -19,20 +19,16 @@ from typing import Any, Literal
 import numpy as np
 import pandas as pd
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import ValidationError
 
 from mmm_toolkit.api import LoadedModel
 from mmm_toolkit.compile.model import CompiledModel, FloatArray
-from mmm_toolkit.control.baselines import (
-    RandomPolicy,
-    RuleBasedPolicy,
-    RuleBasedRobot,
-    protocol_policy,
-)
+from mmm_toolkit.control.baselines import RandomPolicy, RuleBasedPolicy, protocol_policy
 from mmm_toolkit.control.controller import Controller, Estimate, ModelBasedPolicy, Robust, Search
-from mmm_toolkit.control.policies import DecisionRecord, Policy, SessionLimits
+from mmm_toolkit.control.policies import DecisionRecord, Policy
 from mmm_toolkit.control.prediction import Lookahead, training_rows
 from mmm_toolkit.control.problem import ControlProblem
+from mmm_toolkit.control.session_file import ControlSessionFile
 from mmm_toolkit.data.sessions import data_points, read_sessions, write_sessions
 from mmm_toolkit.errors import DataError
 from mmm_toolkit.protocol import Protocol
@@ -103,22 +99,6 @@ def _data_path(folder: Path, text: str) -> Path:
 
 
 # --- the session file of a context --------------------------------------------------------------
-
-
-class ControlSessionFile(BaseModel):
-    """A context's controlled session: its number, its limits, the rule-based robot."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    session: int = Field(ge=1, description="The session's number in the data.")
-    max_seconds: float | None = Field(None, gt=0, description="No new episode after this.")
-    max_episodes: int | None = Field(None, ge=1)
-    rule_based: RuleBasedRobot
-    protocol_session: int = Field(1, ge=1, description="The protocol session of `protocol`.")
-
-    @property
-    def limits(self) -> SessionLimits:
-        return SessionLimits(self.max_seconds, self.max_episodes)
 
 
 def read_session_file(path: str | Path | None, context: str) -> tuple[ControlSessionFile, str]:

@@ -13,6 +13,8 @@ from typing import Annotated, Any, Literal, get_args
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, Tag
 
+from mmm_toolkit.environment.spec import DeclaredEnvironment
+
 FORMAT_VERSION = 1
 
 
@@ -820,6 +822,11 @@ class ModelSpec(Sections):
         default_factory=dict,
         description="Named overlays of the base model, applied with `--variant NAME`.",
         json_schema_extra=_key_schema(NAME_PATTERN),
+    )
+    environment: DeclaredEnvironment | None = Field(
+        None,
+        description="A simulated participant's context as data, instead of a Python plug-in: "
+        "protocol, controlled session, episodes (docs/environment.md).",
     )
 
 

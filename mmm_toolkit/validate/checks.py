@@ -13,6 +13,7 @@ from itertools import pairwise
 
 import networkx as nx
 
+from mmm_toolkit.environment.checks import environment_problems
 from mmm_toolkit.errors import Problem, Severity, suggestion
 from mmm_toolkit.graph import STATIC_KINDS, build_diagram
 from mmm_toolkit.spec.loader import Document, NodePath
@@ -838,6 +839,12 @@ CHECKS: tuple[Check, ...] = (
 )
 
 
+def check_environment(ctx: Context) -> Iterator[Problem]:
+    """The declared environment against the model (mmm_toolkit.environment.checks)."""
+    yield from environment_problems(ctx.spec, ctx.document)
+
+
 def run_checks(spec: ModelSpec, document: Document, invalid_ids: set[str]) -> list[Problem]:
     ctx = Context(spec, document, build_diagram(spec), invalid_ids)
-    return [problem for check in CHECKS for problem in check(ctx)]
+    checks = (*CHECKS, check_environment)
+    return [problem for check in checks for problem in check(ctx)]

@@ -161,7 +161,7 @@ def test_context_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     model.write_text(MODEL.read_text().replace("  context: chess\n", ""), encoding="utf-8")
     argv = ["simulate-cohort", str(model), "--participants", "1", "--seed", "1", "-o", "o"]
     assert main(argv) == 1
-    assert "names no model.context" in capsys.readouterr().err
+    assert "has neither an environment section nor a model.context" in capsys.readouterr().err
 
 
 def test_bad_counts_are_usage_errors(tmp_path: Path) -> None:

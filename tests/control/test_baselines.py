@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from mmm_toolkit.api import LoadedModel
-from mmm_toolkit.control.baselines import RandomPolicy, RuleBasedPolicy, RuleBasedRobot
+from mmm_toolkit.control.baselines import RandomPolicy, RuleBasedPolicy
 from mmm_toolkit.control.policies import SessionLimits, SessionView
 from mmm_toolkit.control.problem import ControlProblem
+from mmm_toolkit.control.session_file import RuleBasedRobot
 from mmm_toolkit.errors import ParameterError
 
 RULE = RuleBasedRobot(

@@ -41,7 +41,7 @@ def test_a_name_resolves_to_the_package_copy_from_any_directory(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.chdir(tmp_path)
-    assert shipped_names() == ["chess_nao"]
+    assert shipped_names() == ["chess_nao", "rehab_coach"]
     assert resolve_model("chess_nao") == shipped_directory() / "chess_nao.yaml"
     assert shipped_directory().resolve() == PACKAGE_MODELS
 
@@ -62,7 +62,7 @@ def test_an_unknown_name_lists_the_shipped_ones(
     with pytest.raises(InputUnreadableError) as caught:
         resolve_model(reference)
     message = str(caught.value)
-    assert message == f"{reference}: no such file, nor a shipped model (shipped models: chess_nao)"
+    assert message == f"{reference}: no such file, nor a shipped model (shipped models: chess_nao, rehab_coach)"
 
 
 def test_a_missing_path_with_a_directory_is_only_a_missing_file(
@@ -82,7 +82,7 @@ def test_every_model_command_takes_a_name(
     assert main(["diagram", "chess_nao", "-o", "d.dot"]) == 0
     assert Path("d.dot").is_file()
     assert main(["validate", "chess"]) == 2
-    assert "shipped models: chess_nao" in capsys.readouterr().out
+    assert "shipped models: chess_nao, rehab_coach" in capsys.readouterr().out
 
 
 def test_models_lists_name_description_and_variants(
@@ -91,13 +91,12 @@ def test_models_lists_name_description_and_variants(
     data = yaml.safe_load((READER_MODELS / "chess_nao.yaml").read_text(encoding="utf-8"))
     assert main(["models", "--format", "json"]) == 0
     listed = json.loads(capsys.readouterr().out)
-    assert listed == [
-        {
-            "name": "chess_nao",
-            "description": " ".join(data["model"]["description"].split()),
-            "variants": list(data["variants"]),
-        }
-    ]
+    assert [entry["name"] for entry in listed] == ["chess_nao", "rehab_coach"]
+    assert listed[0] == {
+        "name": "chess_nao",
+        "description": " ".join(data["model"]["description"].split()),
+        "variants": list(data["variants"]),
+    }
     assert main(["models"]) == 0
     text = capsys.readouterr().out
     assert text.startswith("chess_nao: A person solves lichess puzzles")

@@ -1,0 +1,1 @@
+"""Declared environments: a simulated participant's context written in the model file."""
