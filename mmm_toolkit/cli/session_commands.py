@@ -88,6 +88,7 @@ def run_play(args: argparse.Namespace) -> int:
     # Imported here so that the rest of the CLI starts without python-chess.
     from mmm_toolkit.api import load_model
     from mmm_toolkit.contexts.chess import terminal
+    from mmm_toolkit.live.rows import RowWriter
 
     out: Path = args.output
     _check_output(out, args.append)
@@ -124,7 +125,7 @@ def run_play(args: argparse.Namespace) -> int:
         resume=resume,
         unicode=args.unicode,
     )
-    writer = terminal.RowWriter(out, terminal.session_columns(questionnaires))
+    writer = RowWriter(out, terminal.session_columns(questionnaires))
     run = _run_entry(args, seed, loaded.source, puzzles.source, protocol.name, resume)
     record = terminal.SessionRecord(meta_file, run)
     console = terminal.default_console()

@@ -26,19 +26,17 @@ from mmm_toolkit.contexts.chess.study_import import COLUMNS
 from mmm_toolkit.contexts.chess.terminal import (
     ChessSession,
     Console,
-    Question,
-    RowWriter,
     SessionOutcome,
     SessionSettings,
     build_questionnaires,
-    parse_scale_answer,
-    parse_yes_no,
     render_board,
     session_columns,
     training_protocol,
 )
 from mmm_toolkit.data.sessions import read_sessions, validate_sessions
 from mmm_toolkit.errors import Severity
+from mmm_toolkit.live.questionnaire import Question, parse_scale_answer, parse_yes_no
+from mmm_toolkit.live.rows import RowWriter
 from mmm_toolkit.protocol import Episode
 
 REPO = Path(__file__).resolve().parents[2]

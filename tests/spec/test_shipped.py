@@ -62,7 +62,8 @@ def test_an_unknown_name_lists_the_shipped_ones(
     with pytest.raises(InputUnreadableError) as caught:
         resolve_model(reference)
     message = str(caught.value)
-    assert message == f"{reference}: no such file, nor a shipped model (shipped models: chess_nao, rehab_coach)"
+    shipped = "shipped models: chess_nao, rehab_coach"
+    assert message == f"{reference}: no such file, nor a shipped model ({shipped})"
 
 
 def test_a_missing_path_with_a_directory_is_only_a_missing_file(

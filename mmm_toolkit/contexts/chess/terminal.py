@@ -26,11 +26,8 @@ answers empty, then a ``quit`` row closes the session.
 from __future__ import annotations
 
 import csv
-import io
 import math
 import os
-import re
-import select
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -39,7 +36,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 from importlib import resources
 from pathlib import Path
-from typing import IO, Any, Protocol, TextIO
+from typing import Any
 
 import chess
 import numpy as np
@@ -53,8 +50,17 @@ from mmm_toolkit.contexts.chess.study_import import (
     regular_mid_moves,
 )
 from mmm_toolkit.control.policies import Policy, SessionView
-from mmm_toolkit.data.sessions import RAW_SUFFIX, REQUIRED_COLUMNS, Scale
+from mmm_toolkit.data.sessions import REQUIRED_COLUMNS
 from mmm_toolkit.errors import DataError, InputUnreadableError
+from mmm_toolkit.live.console import Console as LiveConsole
+from mmm_toolkit.live.console import StreamReader
+from mmm_toolkit.live.questionnaire import (
+    Question,
+    ask_question,
+    record_answer,
+    state_question,
+)
+from mmm_toolkit.live.rows import RowWriter
 from mmm_toolkit.protocol import Episode, RowKind, load_protocol
 from mmm_toolkit.protocol import Protocol as StudyProtocol
 from mmm_toolkit.spec.model import ModelSpec
@@ -62,8 +68,6 @@ from mmm_toolkit.spec.model import ModelSpec
 PROTOCOL_RESOURCE = "data/training_protocol.yaml"
 Clock = Callable[[], float]
 
-# What a question of each kind completes ("I want to ... quit.").
-LEAD_INS = {"belief": "I think", "goal": "I want to", "emotion": "I feel"}
 # The study's wording of its two Yes/No requests; a model has no question for an action.
 ACTION_TEXTS = {
     "action.ask_easier_game": "Ask Nao for an easier game.",
@@ -84,88 +88,11 @@ COMMANDS = (
 # --- input ------------------------------------------------------------------------------------
 
 
-class LineReader(Protocol):
-    """Where the typed lines come from."""
-
-    def read_line(self, timeout: float | None = None) -> str | None:
-        """The next line without its end; None if `timeout` seconds pass; EOFError at the end."""
-
-    def discard_pending(self) -> None:
-        """Drop a line being typed (its start must not become the answer to a question)."""
-
-
-def _fileno(stream: IO[str]) -> int | None:
-    try:
-        return stream.fileno() if os.name == "posix" else None
-    except (OSError, ValueError, io.UnsupportedOperation):
-        return None
-
-
-class StreamReader:
-    """Lines from a text stream; on a POSIX file descriptor a read can time out.
-
-    The descriptor is read directly (select + os.read with our own buffer): the stream's buffer
-    would hide lines from select.
-    """
-
-    def __init__(self, stream: IO[str]) -> None:
-        self._stream = stream
-        self._fd = _fileno(stream)
-        self._pending = b""
-
-    def read_line(self, timeout: float | None = None) -> str | None:
-        if self._fd is None:
-            line = self._stream.readline()
-            if not line:
-                raise EOFError
-            return line.rstrip("\r\n")
-        return self._read_fd(self._fd, timeout)
-
-    def _read_fd(self, fd: int, timeout: float | None) -> str | None:
-        while b"\n" not in self._pending:
-            ready, _, _ = select.select([fd], [], [], None if timeout is None else max(timeout, 0))
-            if not ready:
-                return None
-            chunk = os.read(fd, 4096)
-            if not chunk:
-                if not self._pending:
-                    raise EOFError
-                chunk = b"\n"  # end of input after an unterminated line: take it as a line
-            self._pending += chunk
-        line, _, self._pending = self._pending.partition(b"\n")
-        return line.decode("utf-8", "replace").rstrip("\r")
-
-    def discard_pending(self) -> None:
-        self._pending = b""
-        if self._fd is not None and os.isatty(self._fd):
-            import termios
-
-            termios.tcflush(self._fd, termios.TCIFLUSH)
-
-
-class Console:
-    """Text out, lines in."""
-
-    def __init__(self, reader: LineReader, out: TextIO) -> None:
-        self.reader = reader
-        self.out = out
-
-    def say(self, text: str = "") -> None:
-        self.out.write(text + "\n")
-        self.out.flush()
+class Console(LiveConsole):
+    """Text out, lines in, and Nao's lines."""
 
     def nao(self, text: str) -> None:
         self.say(f"Nao: {text}")
-
-    def ask(self, prompt: str, timeout: float | None = None) -> str | None:
-        self.out.write(prompt)
-        self.out.flush()
-        return self.reader.read_line(timeout)
-
-    def read(self, prompt: str) -> str:
-        line = self.ask(prompt)
-        assert line is not None  # no timeout given
-        return line
 
 
 # --- board ------------------------------------------------------------------------------------
@@ -198,27 +125,6 @@ def color_name(color: bool) -> str:
 # --- questionnaires ---------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class Question:
-    """One question: a measured state on a scale, or an action asked as Yes/No (scale None)."""
-
-    id: str
-    text: str
-    scale: tuple[int, int] | None = (0, 10)
-    low: str | None = None
-    high: str | None = None
-
-    @property
-    def columns(self) -> tuple[str, ...]:
-        return (self.id,) if self.scale is None else (self.id, self.id + RAW_SUFFIX)
-
-    def display(self) -> str:
-        if self.scale is None:
-            return self.text
-        lead = LEAD_INS.get(self.id.partition(".")[0])
-        return f"{lead} ... {self.text}" if lead else self.text
-
-
 def _study_order(ids: Sequence[str]) -> list[str]:
     """The study's questionnaire order for the ids it asked; any others after, as given."""
     known = list(VARIABLE_IDS.values())
@@ -234,18 +140,10 @@ def build_questionnaires(spec: ModelSpec, protocol: StudyProtocol) -> dict[RowKi
         asked = protocol.questionnaire(kind)
         states = measured if asked.states == "measured" else asked.states
         ids = [i for i in states if i in measured]
-        questions = [_state_question(spec, i) for i in _study_order(ids)]
+        questions = [state_question(spec, i) for i in _study_order(ids)]
         questions += [_action_question(spec, a) for a in asked.actions if a in spec.variables]
         questionnaires[kind] = questions
     return questionnaires
-
-
-def _state_question(spec: ModelSpec, variable_id: str) -> Question:
-    variable = spec.variables[variable_id]
-    asked = variable.question
-    if asked is None:  # measured without a question: its concept is the best text there is
-        return Question(variable_id, variable.concept)
-    return Question(variable_id, asked.text, asked.scale, asked.low, asked.high)
 
 
 def _action_question(spec: ModelSpec, action_id: str) -> Question:
@@ -262,110 +160,7 @@ def session_columns(questionnaires: dict[RowKind, list[Question]]) -> list[str]:
     return [*REQUIRED_COLUMNS, "label", *INPUT_IDS, *answers, *actions]
 
 
-_WHOLE = re.compile(r"\s*(\d+)\s*")
-_YES, _NO = {"y", "yes", "1"}, {"n", "no", "0", ""}
-
-
-def parse_scale_answer(text: str, scale: tuple[int, int]) -> int | None:
-    """A whole number on the scale, or None."""
-    match = _WHOLE.fullmatch(text)
-    if match is None:
-        return None
-    value = int(match[1])
-    return value if scale[0] <= value <= scale[1] else None
-
-
-def parse_yes_no(text: str) -> int | None:
-    """1 for yes, 0 for no (an empty answer is No, the study's pre-filled default), else None."""
-    word = text.strip().lower()
-    return 1 if word in _YES else 0 if word in _NO else None
-
-
-def ask_question(console: Console, question: Question, number: int, total: int) -> int:
-    """Ask until the answer is valid; the answer as given (0/1 for Yes/No)."""
-    console.say(f"  {number}/{total}  {question.display()}")
-    if question.scale is None:
-        return _ask_until(console, "  [y/N]> ", parse_yes_no, "Please answer y or n.")
-    lo, hi = question.scale
-    if question.low or question.high:
-        console.say(f"        {lo} = {question.low or lo} ... {hi} = {question.high or hi}")
-    return _ask_until(
-        console,
-        f"  {lo}-{hi}> ",
-        lambda text: parse_scale_answer(text, (lo, hi)),
-        f"Please type a whole number from {lo} to {hi}.",
-    )
-
-
-def _ask_until(console: Console, prompt: str, parse: Callable[[str], int | None], why: str) -> int:
-    while (value := parse(console.read(prompt))) is None:
-        console.say(f"  {why}")
-    return value
-
-
-def record_answer(question: Question, value: int, answers: dict[str, float]) -> None:
-    """Store an answer as the tidy format wants it: mapped and raw, or 0/1 for an action."""
-    if question.scale is None:
-        answers[question.id] = float(value)
-        return
-    answers[question.id] = Scale(*question.scale).to_unit(value)
-    answers[question.id + RAW_SUFFIX] = float(value)
-
-
 # --- output -----------------------------------------------------------------------------------
-
-
-class RowWriter:
-    """Appends rows to a CSV file (header once), each flushed and synced as it is written."""
-
-    def __init__(self, path: Path, columns: Sequence[str]) -> None:
-        self.path = path
-        self.columns = list(columns)
-        self.rows_written = 0
-        fresh = not path.exists() or path.stat().st_size == 0
-        if not fresh:
-            check_header(path, self.columns)
-        self._file = path.open("a", encoding="utf-8", newline="")
-        if fresh:
-            self._write_line(self.columns)
-
-    def write(self, row: dict[str, object]) -> None:
-        unknown = set(row) - set(self.columns)
-        if unknown:
-            raise DataError(f"row has columns outside the file: {', '.join(sorted(unknown))}")
-        self._write_line([_cell(row.get(c, math.nan)) for c in self.columns])
-        self.rows_written += 1
-
-    def _write_line(self, cells: Sequence[str]) -> None:
-        # One write call per line: an interrupt cannot leave half a row in the file.
-        buffer = io.StringIO()
-        csv.writer(buffer, lineterminator="\n").writerow(cells)
-        self._file.write(buffer.getvalue())
-        self._file.flush()
-        with suppress(OSError):  # not every file supports fsync; the flush is what matters
-            os.fsync(self._file.fileno())
-
-    def close(self) -> None:
-        self._file.close()
-
-
-def _cell(value: object) -> str:
-    if isinstance(value, float):
-        return "" if math.isnan(value) else repr(value)
-    return str(value)
-
-
-def check_header(path: Path, columns: Sequence[str]) -> None:
-    """Raise DataError unless the CSV at `path` has exactly these columns."""
-    with path.open(encoding="utf-8", newline="") as handle:
-        header = next(csv.reader(handle), [])
-    if header != list(columns):
-        raise DataError(
-            f"{path}: its columns are not those of this session ({len(header)} vs "
-            f"{len(columns)}; first difference near "
-            f"{next((h for h, c in zip(header, columns, strict=False) if h != c), '?')!r}); "
-            "write to a new file"
-        )
 
 
 # --- the puzzle in play -----------------------------------------------------------------------

@@ -1,0 +1,1 @@
+"""Live sessions in a terminal: console, questionnaires, rows written as they come."""
