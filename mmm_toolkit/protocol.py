@@ -267,7 +267,7 @@ def _schema_problem(document: Document, error: ErrorDetails) -> Problem:
     message = {"extra_forbidden": "unknown field", "missing": "missing required field"}.get(
         kind, error["msg"].removeprefix("Value error, ")
     )
-    fix = _FIXES.get(kind, "see the protocol format in mmm_toolkit/protocol.py")
+    fix = _FIXES.get(kind, "see the protocol format in docs/environment.md")
     return _error(document, path, "protocol.schema", message, fix)
 
 
