@@ -42,9 +42,9 @@ class SimulationContext:
 def simulation_context(spec: ModelSpec, context: str | None = None) -> SimulationContext:
     """The model's declared environment, or the plug-in of `context` (default model.context).
 
-    A `context` given explicitly wins over the model's declared environment.
+    A `context` other than the model's own (model.context) wins over its declared environment.
     """
-    if spec.environment is not None and context is None:
+    if spec.environment is not None and context in (None, spec.model.context):
         from mmm_toolkit.environment.play import DeclaredPlayer
 
         player = DeclaredPlayer(spec, spec.environment)

@@ -19,7 +19,7 @@ from mmm_toolkit.environment.play import DeclaredPlayer
 from mmm_toolkit.environment.spec import Bernoulli, Constant, Exp, Linear, Poisson, Uniform
 from mmm_toolkit.environment.terminal import Outcome, controlled_session
 from mmm_toolkit.live.console import Console, StreamReader
-from mmm_toolkit.participants import EpisodeOutcome, Point, Response
+from mmm_toolkit.participants import EpisodeOutcome, Point, _Bystander
 from mmm_toolkit.protocol import DataPoints, Episode, SessionPlan
 from mmm_toolkit.spec.loader import load_model_document
 from mmm_toolkit.validate import validate_document
@@ -86,26 +86,6 @@ def test_draws_are_the_quantiles_of_the_declared_distributions() -> None:
     assert [draw(poisson, u, x) for u in (0.3, 0.5, 0.8, 0.95)] == [0.0, 1.0, 2.0, 3.0]
 
 
-class _Still:
-    """A respondent whose true states never change (and who never acts)."""
-
-    def __init__(self, state: dict[str, float]) -> None:
-        self._state = state
-        self.points: list[Point] = []
-
-    @property
-    def state(self) -> dict[str, float]:
-        return self._state
-
-    @property
-    def finished(self) -> bool:
-        return False
-
-    def observe(self, point: Point) -> Response:
-        self.points.append(point)
-        return Response(self._state, frozenset())
-
-
 @functools.cache
 def _player() -> DeclaredPlayer:
     spec = load_model(MODEL).spec
@@ -116,7 +96,7 @@ def _player() -> DeclaredPlayer:
 def _episode(level: int, seed: int, state: dict[str, float]) -> tuple[list[Point], EpisodeOutcome]:
     player = _player()
     plan = SessionPlan(1, (), DataPoints())
-    respondent = _Still(state)
+    respondent = _Bystander(state)  # states that never change, never acting
     episode = Episode(0, 0, level, rewarded=True)
     outcome = player.play_episode(plan, episode, respondent, np.random.default_rng(seed))
     return respondent.points, outcome
