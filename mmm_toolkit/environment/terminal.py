@@ -5,7 +5,8 @@ it rewards it. At every data point of an episode (the protocol's ``mid`` and ``e
 types the value of each input the environment declares (a number; y/n for a boolean) and
 answers the protocol's questionnaire; at the mid point they may stop the episode (when the
 protocol has a ``skip`` event). Typing ``quit`` at any input ends the session with the quit
-questionnaire. The elapsed input is the episode's clock. Rows are written as they are complete.
+questionnaire. The elapsed input is the episode's clock. Rows are written as they are complete;
+an interruption (Ctrl-C, end of input) ends the session, keeping every row written.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ class Outcome(StrEnum):
     COMPLETED = "completed"
     QUIT = "quit"
     END_OF_INPUT = "end of input"
+    INTERRUPTED = "interrupted"
 
 
 class _Quit(Exception):
@@ -105,6 +107,8 @@ class DeclaredSession:
             return Outcome.QUIT
         except EOFError:
             return Outcome.END_OF_INPUT
+        except KeyboardInterrupt:  # the rows written so far are on disk
+            return Outcome.INTERRUPTED
         self.robot.say("That was the last one of this session. Thank you!")
         return Outcome.COMPLETED
 
