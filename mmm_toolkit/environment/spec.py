@@ -16,9 +16,9 @@ import math
 import re
 from collections.abc import Mapping
 from enum import StrEnum
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator
 
 from mmm_toolkit.control.session_file import ControlSessionFile
 from mmm_toolkit.protocol import Protocol
@@ -71,8 +71,18 @@ def _sum(terms: Mapping[str, float], x: Mapping[str, float]) -> float:
     return sum(b * (1.0 if key == INTERCEPT else x.get(key, 0.0)) for key, b in terms.items())
 
 
+def _form(value: Any) -> str:
+    """Which form an expression is written in: its one key, or a number."""
+    if isinstance(value, dict):
+        return "exp" if "exp" in value else "linear"
+    return "exp" if isinstance(value, Exp) else "linear" if isinstance(value, Linear) else "number"
+
+
 #: A number, or a linear or exponential form in the episode's controls and the true states.
-Expression = float | Linear | Exp
+Expression = Annotated[
+    Annotated[float, Tag("number")] | Annotated[Linear, Tag("linear")] | Annotated[Exp, Tag("exp")],
+    Discriminator(_form),
+]
 
 
 def evaluate(expression: Expression, x: Mapping[str, float]) -> float:
