@@ -28,7 +28,7 @@ from mmm_toolkit.control.controller import Controller, Estimate, ModelBasedPolic
 from mmm_toolkit.control.policies import DecisionRecord, Policy
 from mmm_toolkit.control.prediction import Lookahead, training_rows
 from mmm_toolkit.control.problem import ControlProblem
-from mmm_toolkit.control.session_file import ControlSessionFile
+from mmm_toolkit.control.session_file import ControlSessionFile as ControlSessionFile
 from mmm_toolkit.data.sessions import data_points, read_sessions, write_sessions
 from mmm_toolkit.errors import DataError
 from mmm_toolkit.protocol import Protocol

@@ -7,9 +7,7 @@ environment, training protocol and controlled session from here: the model file'
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
-from importlib import import_module
 from pathlib import Path
 
 from mmm_toolkit.control.session_file import ControlSessionFile
@@ -17,8 +15,6 @@ from mmm_toolkit.errors import ContextError
 from mmm_toolkit.participants import Environment
 from mmm_toolkit.protocol import Protocol
 from mmm_toolkit.spec.model import ModelSpec
-
-_CONTEXT_NAME = re.compile(r"[a-z_][a-z0-9_]*")
 
 
 @dataclass(frozen=True)
@@ -56,28 +52,7 @@ def simulation_context(spec: ModelSpec, context: str | None = None) -> Simulatio
             f"model '{spec.model.name}' has neither an environment section nor a "
             "model.context; declare an environment (docs/environment.md) or give --context"
         )
+    from mmm_toolkit.contexts.loader import load_context
+
     environment, protocol = load_context(name)
     return SimulationContext(name, environment, protocol, False)
-
-
-def load_context(name: str) -> tuple[Environment, Protocol]:
-    """The environment and default protocol of `mmm_toolkit.contexts.<name>.simulation`."""
-    if not _CONTEXT_NAME.fullmatch(name):
-        raise ContextError(f"'{name}' is not a context name (lower-case letters, digits, _)")
-    module_name = f"mmm_toolkit.contexts.{name}.simulation"
-    try:
-        module = import_module(module_name)
-    except ModuleNotFoundError as error:
-        if error.name is None or not module_name.startswith(error.name):
-            raise
-        raise ContextError(
-            f"context '{name}' has no simulated participants ({module_name} not found) and "
-            "the model declares no environment section (docs/environment.md)"
-        ) from None
-    factory, protocol = (
-        getattr(module, "environment", None),
-        getattr(module, "default_protocol", None),
-    )
-    if not (callable(factory) and callable(protocol)):
-        raise ContextError(f"{module_name} lacks environment() and default_protocol()")
-    return factory(), protocol()
