@@ -3,27 +3,20 @@
 from __future__ import annotations
 
 import argparse
-import re
 import time
-from dataclasses import dataclass
-from importlib import import_module
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-from mmm_toolkit import __version__
-from mmm_toolkit.errors import ContextError, DataError, OutputError
+from mmm_toolkit.errors import ContextError, OutputError
 
 if TYPE_CHECKING:
-    from mmm_toolkit.compile.model import CompiledModel
-    from mmm_toolkit.data.sessions import Scale
-    from mmm_toolkit.participants import AnswerModel, DrawRule, Environment, SimulatedParticipant
-    from mmm_toolkit.protocol import Protocol
+    from mmm_toolkit.cohort import Cohort
+    from mmm_toolkit.participants import SimulatedParticipant
 
     # Generic only to type checkers; argparse's class cannot be subscripted at run time.
     Subparsers = argparse._SubParsersAction[argparse.ArgumentParser]
 
 COHORT_FILE = "cohort.yaml"
-_CONTEXT_NAME = re.compile(r"[a-z_][a-z0-9_]*")
 
 
 def register(subparsers: Subparsers) -> None:
@@ -81,31 +74,11 @@ def seed_argument(text: str) -> int:
     return value
 
 
-def load_context(name: str) -> tuple[Environment, Protocol]:
-    """The environment and default protocol of `mmm_toolkit.contexts.<name>.simulation`."""
-    if not _CONTEXT_NAME.fullmatch(name):
-        raise ContextError(f"'{name}' is not a context name (lower-case letters, digits, _)")
-    module_name = f"mmm_toolkit.contexts.{name}.simulation"
-    try:
-        module = import_module(module_name)
-    except ModuleNotFoundError as error:
-        if error.name is None or not module_name.startswith(error.name):
-            raise
-        raise ContextError(
-            f"context '{name}' has no simulated participants ({module_name} not found)"
-        ) from None
-    factory, protocol = (
-        getattr(module, "environment", None),
-        getattr(module, "default_protocol", None),
-    )
-    if not (callable(factory) and callable(protocol)):
-        raise ContextError(f"{module_name} lacks environment() and default_protocol()")
-    return factory(), protocol()
-
-
 def run_simulate_cohort(args: argparse.Namespace) -> int:
     from mmm_toolkit.api import load_model
-    from mmm_toolkit.participants import AnswerModel, DrawRule, answer_scales, unused_protocol_ids
+    from mmm_toolkit.cohort import Cohort
+    from mmm_toolkit.contexts.loader import load_context
+    from mmm_toolkit.participants import AnswerModel, answer_scales, unused_protocol_ids
     from mmm_toolkit.protocol import load_protocol
 
     loaded = load_model(args.file, args.variant)
@@ -118,103 +91,39 @@ def run_simulate_cohort(args: argparse.Namespace) -> int:
     model = loaded.compile()
     for variable_id in unused_protocol_ids(protocol, model):
         print(f"note: the protocol names '{variable_id}', which model '{model.name}' lacks")
-    cohort = _Cohort(
-        args,
+    cohort = Cohort(
+        str(args.file),
+        tuple(args.variant),
+        args.seed,
+        args.participants,
         context,
         protocol,
+        str(args.protocol) if args.protocol else None,
         environment,
         model,
         answer_scales(loaded.spec, model),
         AnswerModel(args.answer_sd),
-        DrawRule(),
+        normalization=args.normalization,
     )
     started = time.perf_counter()
-    participants = [cohort.simulate(n) for n in range(1, args.participants + 1)]
+    participants = [cohort.simulate(n, args.output) for n in range(1, args.participants + 1)]
     seconds = time.perf_counter() - started
-    _write_cohort(cohort, participants, seconds)
+    _write_cohort(cohort, args.output, participants, seconds)
     _print_summary(args.output, participants, seconds)
     return 0
 
 
-@dataclass(frozen=True)
-class _Cohort:
-    """Everything the participants of one cohort share, and how to record it."""
-
-    args: argparse.Namespace
-    context: str
-    protocol: Protocol
-    environment: Environment
-    model: CompiledModel
-    scales: dict[str, Scale]
-    answers: AnswerModel
-    rule: DrawRule
-
-    def participant_id(self, number: int) -> str:
-        width = max(3, len(str(self.args.participants)))
-        return f"sim{number:0{width}d}"
-
-    def meta(self) -> dict[str, Any]:
-        args = self.args
-        return {
-            "cohort_seed": args.seed,
-            "model": str(args.file),
-            "variants": list(args.variant),
-            "context": self.context,
-            "protocol": self.protocol.name,
-            "protocol_file": str(args.protocol) if args.protocol else f"{self.context} default",
-            "answer_noise_sd": self.answers.noise_sd,
-            "tool": f"mmm-toolkit {__version__}",
-        }
-
-    def simulate(self, number: int) -> SimulatedParticipant:
-        """Draw, play, check and write participant `number` (from 1)."""
-        from mmm_toolkit.data.sessions import validate_sessions
-        from mmm_toolkit.errors import Severity
-        from mmm_toolkit.participants import (
-            draw_ground_truth,
-            participant_seed,
-            simulate_participant,
-            write_participant,
-        )
-
-        args = self.args
-        seed = participant_seed(args.seed, number)
-        pid = self.participant_id(number)
-        truth, report = draw_ground_truth(
-            self.model, self.protocol, self.environment, seed, self.rule
-        )
-        participant = simulate_participant(
-            truth,
-            self.protocol,
-            self.environment,
-            self.scales,
-            participant=pid,
-            seed=seed,
-            answers=self.answers,
-            normalization=args.normalization,
-            label=f"sim:{args.seed}:{number}",
-        )
-        problems = validate_sessions(participant.sessions, pid)
-        errors = [p for p in problems if p.severity is Severity.ERROR]
-        if errors:  # a bug of the context or of this tool, not of the user's input
-            raise DataError(f"participant {pid}: invalid tidy data: {errors[0].as_text()}")
-        meta = {**self.meta(), "participant_number": number, "draw": report.as_dict()}
-        write_participant(participant, args.output, meta)
-        return participant
-
-
 def _write_cohort(
-    cohort: _Cohort, participants: list[SimulatedParticipant], seconds: float
+    cohort: Cohort, output: Path, participants: list[SimulatedParticipant], seconds: float
 ) -> None:
     from mmm_toolkit.files import write_yaml
 
-    args = cohort.args
     document = {
         **cohort.meta(),
-        "seed": args.seed,
+        "seed": cohort.seed,
         "participant_seed": "SeedSequence([seed, number]).generate_state(1)[0], number from 1",
         "draw_rule": cohort.rule.as_dict(),
-        "normalization_rule": args.normalization,
+        "normalization_rule": cohort.normalization,
         "participants": [
             {
                 "id": p.id,
@@ -227,12 +136,12 @@ def _write_cohort(
         ],
         "seconds": round(seconds, 3),
     }
-    path = args.output / COHORT_FILE
-    header = f"A simulated cohort (mmm simulate-cohort, seed {args.seed})."
+    path = output / COHORT_FILE
+    header = f"A simulated cohort (mmm simulate-cohort, seed {cohort.seed})."
     try:
-        args.output.mkdir(parents=True, exist_ok=True)
+        output.mkdir(parents=True, exist_ok=True)
     except OSError as error:
-        raise OutputError(f"{args.output}: cannot be made ({error.strerror or error})") from None
+        raise OutputError(f"{output}: cannot be made ({error.strerror or error})") from None
     write_yaml(path, document, header=header)
 
 

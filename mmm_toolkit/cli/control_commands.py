@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mmm_toolkit import __version__
-from mmm_toolkit.cli.cohort_commands import count_argument, load_context, seed_argument
+from mmm_toolkit.cli.cohort_commands import count_argument, seed_argument
 from mmm_toolkit.control.problem import ControlProblem
 from mmm_toolkit.errors import ContextError, OutputError
 
@@ -67,6 +67,7 @@ def register(subparsers: Subparsers) -> None:
 
 def run_control(args: argparse.Namespace) -> int:
     from mmm_toolkit.api import load_model
+    from mmm_toolkit.contexts.loader import load_context
     from mmm_toolkit.control.embodied import RobotPolicy
     from mmm_toolkit.control.session import PolicySettings, make_policy, read_fit
     from mmm_toolkit.control.session import read_session_file as read_file
@@ -88,7 +89,7 @@ def run_control(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     try:
         if args.live:
-            return _live(args, loaded, policy, problem, session, meta)
+            return _live(args, loaded, policy, problem, session, protocol, meta)
         run = _Run(args, fit, policy, problem, session, closed_loop(environment), protocol, meta)
         return _simulated(run, started)
     finally:
@@ -136,40 +137,39 @@ class _Run:
 
 def _simulated(run: _Run, started: float) -> int:
     from mmm_toolkit.api import load_model
-    from mmm_toolkit.control.session import decision_table, true_cost, write_outputs
-    from mmm_toolkit.participants import answer_scales, play_with_policy, read_truth, with_session
+    from mmm_toolkit.control.session import write_outputs
+    from mmm_toolkit.control.simulated import play_controlled
+    from mmm_toolkit.participants import answer_scales, read_truth
 
-    args, number = run.args, run.session.session
+    args = run.args
     document = _truth_document(args.truth)
     truth_model = load_model(args.file, document.get("variants", list(run.fit.variants)))
     model = truth_model.compile()
     seed = int(document.get("seed", 0))
-    truth = with_session(read_truth(args.truth, model), number, seed)
-    played = play_with_policy(
-        truth,
+    controlled = play_controlled(
+        truth_model.spec,
+        read_truth(args.truth, model),
+        run.policy,
+        run.problem,
         run.protocol,
         run.environment,
         answer_scales(truth_model.spec, model),
-        run.policy,
-        session=number,
+        session=run.session.session,
         participant=str(document.get("participant", "sim")),
         seed=seed,
         label=f"control:{args.controller}:{args.seed}",
     )
-    decisions = decision_table(run.problem, getattr(run.policy, "decisions", []))
-    objective = ControlProblem.from_spec(truth_model.spec, model)
     meta = run.meta | {
         "truth": str(args.truth),
         "participant_seed": seed,
-        "initial_state": dict(zip(model.slots, truth.initial[number].tolist(), strict=True)),
+        "initial_state": controlled.initial_state,
         "summary": {
-            **played.summary.as_dict(),
-            "mean_true_cost": true_cost(objective, played.true_states),
-            "decisions": int(decisions["decision"].nunique()) if len(decisions) else 0,
+            **controlled.summary(),
             "seconds": round(time.perf_counter() - started, 3),
         },
     }
-    write_outputs(args.output, played.sessions, played.true_states, decisions, meta)
+    played = controlled.played
+    write_outputs(args.output, played.sessions, played.true_states, controlled.decisions, meta)
     s = meta["summary"]
     print(
         f"{args.output}: {args.controller}, {s['episodes']} episodes, {s['data_points']} data "
@@ -198,6 +198,7 @@ def _live(
     policy: Policy,
     problem: ControlProblem,
     session: ControlSessionFile,
+    protocol: Protocol,
     meta: dict[str, Any],
 ) -> int:
     """A person in the context's terminal session (``contexts.<name>.terminal``)."""
@@ -213,7 +214,6 @@ def _live(
     if sessions.exists():
         raise OutputError(f"{sessions} exists; choose another output folder")
     out.mkdir(parents=True, exist_ok=True)
-    _, protocol = load_context(context)
     outcome, rows = terminal.controlled_session(
         loaded.spec,
         protocol,

@@ -1,5 +1,5 @@
 """Baselines with the controllers' interface: the authors' rule-based robot, uniform random,
-and the training protocol (its plan as an open-loop policy).
+one fixed candidate, and the training protocol (its plan as an open-loop policy).
 
 The rule-based robot's constants are data (a policy file of the context, e.g.
 ``contexts/chess/data/control_session.yaml``): the difficulty order, the seconds per level
@@ -96,6 +96,29 @@ class RandomPolicy(ClosedLoopPolicy):
         allowed = self.problem.allowed(reward_allowed)
         choice = int(allowed[self.rng.integers(len(allowed))])
         return self.make_record(view, [choice], choice, "uniformly random")
+
+
+class FixedPolicy(ClosedLoopPolicy):
+    """One candidate at every decision (its difficulty unrewarded where no reward may be given):
+    the fixed policies among which the best in hindsight is an evaluation's oracle."""
+
+    def __init__(self, problem: ControlProblem, limits: SessionLimits, candidate: int) -> None:
+        super().__init__(problem, limits)
+        if not 0 <= candidate < len(problem.candidates):
+            raise ParameterError(
+                f"candidate {candidate} is not one of the {len(problem.candidates)} candidates"
+            )
+        self.candidate = candidate
+
+    def decide(
+        self, view: SessionView, finished: Mapping[str, float] | None, reward_allowed: bool
+    ) -> DecisionRecord:
+        problem = self.problem
+        allowed = problem.allowed(reward_allowed)
+        wanted = problem.candidates[self.candidate, problem.difficulty]
+        same = allowed[problem.candidates[allowed, problem.difficulty] == wanted]
+        choice = self.candidate if self.candidate in allowed else int(same[0])
+        return self.make_record(view, [choice], choice, f"fixed policy {self.candidate}")
 
 
 def protocol_policy(protocol: Protocol, session: int, rng: np.random.Generator) -> PlanPolicy:
