@@ -24,6 +24,7 @@ COMMAND_MODULES = (
     "mmm_toolkit.cli.identifiability_commands",
     "mmm_toolkit.cli.check_commands",
     "mmm_toolkit.cli.control_commands",
+    "mmm_toolkit.cli.experiment_commands",
 )
 
 Handler = Callable[[argparse.Namespace], int]

@@ -18,6 +18,7 @@ conservatively but with one LMI per stage mode instead of one per product.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import product
@@ -110,7 +111,10 @@ def _solve(constraints: list[Transition], positions: int, dim: int) -> list[Floa
     problem = cp.Problem(cp.Minimize(bound), lmis)
     for solver in SOLVERS:
         try:
-            cast(Any, problem).solve(solver=solver)  # cvxpy's solve is untyped
+            # An inaccurate solution is verified in floating point below: no warning needed.
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", "Solution may be inaccurate", UserWarning)
+                cast(Any, problem).solve(solver=solver)  # cvxpy's solve is untyped
         except cp.error.SolverError:
             continue
         if problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and all(

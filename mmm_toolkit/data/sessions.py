@@ -54,7 +54,8 @@ from mmm_toolkit.errors import (
 )
 from mmm_toolkit.files import TABLE_SUFFIXES, read_frame, write_table
 
-REQUIRED_COLUMNS = ("participant", "session", "index", "puzzle", "kind", "time")
+EPISODE_COLUMN = "puzzle"
+REQUIRED_COLUMNS = ("participant", "session", "index", EPISODE_COLUMN, "kind", "time")
 OPTIONAL_COLUMNS = ("label",)
 TEXT_COLUMNS = ("participant", "kind", "label")
 INTEGER_COLUMNS = ("session", "index", "puzzle")

@@ -371,8 +371,12 @@ def map_participants(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: bool = False,
+    finished: Callable[[Item, Result], None] | None = None,
 ) -> list[Result]:
-    """`function` (picklable: a module-level function) on every item, results in input order."""
+    """`function` (picklable: a module-level function) on every item, results in input order.
+
+    finished: called in this process with each item and its result as soon as it is done.
+    """
     pool = open_workers(engine, workers, scheduler)
     results: dict[int, Result] = {}
     try:
@@ -380,6 +384,8 @@ def map_participants(
             for number, result in pool.completed(function, items):
                 results[number] = result
                 bar.update(1)
+                if finished is not None:
+                    finished(items[number], result)
     finally:
         pool.close()
     return [results[number] for number in range(len(items))]

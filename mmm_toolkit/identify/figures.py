@@ -15,31 +15,14 @@ from typing import Any
 import numpy as np
 
 from mmm_toolkit.compile.model import BoolArray, FloatArray, IntArray
+from mmm_toolkit.plots import message as _message
+from mmm_toolkit.plots import new_figure as _figure
+from mmm_toolkit.plots import save_png as _save
 
-DPI = 120
 TRAIN_COLOR = "tab:blue"
 TEST_COLOR = "tab:orange"
 KEPT_COLOR = "tab:green"
 REJECTED_COLOR = "tab:red"
-
-
-def _figure(width: float, height: float) -> Any:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(width, height), dpi=DPI)
-    FigureCanvasAgg(figure)
-    return figure
-
-
-def _save(figure: Any, path: Path) -> Path:
-    figure.savefig(path, format="png", bbox_inches="tight")
-    return path
-
-
-def _message(axes: Any, text: str) -> None:
-    axes.set_axis_off()
-    axes.text(0.5, 0.5, text, ha="center", va="center", transform=axes.transAxes)
 
 
 # --- waterfall of start costs ------------------------------------------------------------------

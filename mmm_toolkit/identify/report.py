@@ -7,7 +7,7 @@ answers are those of the final model, whatever cost was declared for fitting.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +19,8 @@ from mmm_toolkit.identify.fit import FitOutcome
 from mmm_toolkit.identify.fitting import ModelFit
 from mmm_toolkit.identify.residuals import CostSpec, Residuals
 from mmm_toolkit.identify.simplify import Step
+from mmm_toolkit.markdown import number as _number
+from mmm_toolkit.markdown import table as _table
 
 #: Starts whose final cost is within this share of the stage's best count as reaching it.
 SAME_COST = 0.01
@@ -139,21 +141,6 @@ def _step_point(step: Step) -> figures.StepPoint:
 
 
 # --- markdown ----------------------------------------------------------------------------------
-
-
-def _number(value: float | None, digits: int = 4) -> str:
-    if value is None or not np.isfinite(value):
-        return "inf" if value is not None and np.isinf(value) else "-"
-    return format(float(value), f".{digits}g")
-
-
-def _table(header: Sequence[str], rows: Iterable[Sequence[object]]) -> list[str]:
-    def cell(value: object) -> str:
-        return str(value).replace("|", "\\|").replace("\n", " ")
-
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
-    return lines
 
 
 def _yes(flag: object) -> str:
