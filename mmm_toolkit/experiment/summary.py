@@ -5,7 +5,7 @@ participants of each participant's session mean with the model-based controller 
 rule-based robot, ``difference_pct`` as in the paper's Table 4 -- (rule - mbc) / 2 x 100, the
 difference as a share of the [-1, 1] range, positive when lower with the controller -- and the
 p-value of a paired t-test over participants (scipy.stats.ttest_rel; None where it is
-undefined: fewer than two participants or no difference at all).
+undefined: fewer than two participants, or differences without any spread).
 """
 
 from __future__ import annotations
@@ -38,7 +38,10 @@ def arm_values(record: Mapping[str, Any], arm: str, variable: str) -> float:
 
 
 def paired_p_value(first: Sequence[float], second: Sequence[float]) -> float | None:
-    if len(first) < 2 or np.allclose(first, second, rtol=0, atol=0):
+    """The paired t-test's p; None with fewer than two pairs or differences all alike."""
+    differences = np.subtract(first, second)
+    # A spread at rounding level makes t arbitrary: no spread, no test.
+    if len(differences) < 2 or np.ptp(differences) <= 1e-12 * max(1.0, np.abs(differences).max()):
         return None
     p = float(stats.ttest_rel(first, second).pvalue)
     return p if math.isfinite(p) else None
