@@ -14,22 +14,21 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[dev,dask,naoqi]'
 	touch $(STAMP)
 
-SHARED ?= ../shared
-
+# The main job: the study in silico on the shipped model (see docs/experiment.md). The fit
+# budget is reduced (STARTS starts per stage instead of the model file's 250) to stay within
+# minutes on 2 cores; a rerun resumes from the participants finished.
+PARTICIPANTS ?= 10
+STARTS       ?= 40
+WORKERS      ?= $(shell nproc 2>/dev/null || echo 2)
 demo: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/mmm validate $(MODEL)
-	$(BIN)/mmm diagram $(MODEL) -o $(OUT)/chess_nao.svg
-	$(BIN)/mmm params $(MODEL) --variant simplified --variant bias_bored
-	$(BIN)/mmm chess puzzles mmm_toolkit/contexts/chess/data/puzzles.csv
-	$(BIN)/mmm simulate-cohort $(MODEL) --variant simplified --variant bias_bored \
-		--participants 10 --seed 1 -o $(OUT)/cohort
-	@if [ -d $(SHARED)/data/study_format ]; then \
-		$(BIN)/mmm data import-study $(SHARED)/data/study_format --participant demo01 \
-			-o $(OUT)/demo01.csv && \
-		$(BIN)/mmm data check $(OUT)/demo01.csv --model $(MODEL); \
-	else echo "($(SHARED) not found: the sample participant's import is skipped)"; fi
-	@echo "demo outputs in $(OUT)/: chess_nao.svg, cohort/, demo01.csv"
+	$(BIN)/mmm diagram $(MODEL) --variant simplified --variant bias_bored -o $(OUT)/chess_nao.svg
+	$(BIN)/mmm experiment $(MODEL) --variant simplified --variant bias_bored \
+		--participants $(PARTICIPANTS) --seed 1 --starts $(STARTS) --workers $(WORKERS) \
+		-o $(OUT)/experiment
+	@echo "The report: $(OUT)/experiment/report.md (figures in $(OUT)/experiment/figures/);"
+	@echo "the numbers: $(OUT)/experiment/summary.json; the path diagram: $(OUT)/chess_nao.svg"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
