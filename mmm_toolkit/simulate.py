@@ -11,7 +11,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
-from scipy import sparse
 
 from mmm_toolkit.compile import kernels
 from mmm_toolkit.compile.model import BoolArray, CompiledModel, FloatArray
@@ -192,18 +191,14 @@ def _term_sums(model: CompiledModel, theta: FloatArray, values: FloatArray) -> F
     """Per intention, the sum of its weighted terms (B, R, S, n_intentions).
 
     Linear in the number of terms: each term's product is added to its intention through a
-    sparse (terms x intentions) incidence matrix.
+    sparse (intentions x terms) incidence matrix, built once per model.
     """
     table = model.decision
     n_terms, n_intentions = len(table.term_slot), len(table.intention_ids)
     products = values[..., table.term_slot] * theta[:, None, None, table.term_param]
-    incidence = sparse.csr_array(
-        (np.ones(n_terms), (np.arange(n_terms), table.term_intention)),
-        shape=(n_terms, n_intentions),
-    )
     # Explicit row counts: -1 cannot be inferred when a model has no terms.
     rows = int(np.prod(values.shape[:3]))
-    sums = incidence.T @ products.reshape(rows, n_terms).T
+    sums = table.incidence @ products.reshape(rows, n_terms).T
     return np.asarray(sums.T).reshape(*values.shape[:3], n_intentions)
 
 
@@ -348,19 +343,19 @@ def simulate(
     start = np.broadcast_to(
         model.initial_x if initial is None else initial, (n_runs, len(model.slots))
     )
-    if reset_values is None:
-        reset_values = np.full((n_steps, len(model.slots)), np.nan)
-        reset_mask = np.zeros(n_steps, dtype=bool)
-    elif reset_mask is None:
-        reset_mask = ~np.all(np.isnan(reset_values), axis=-1)
-    resets = np.broadcast_to(reset_values, (n_runs, n_steps, len(model.slots)))
-    mask = np.broadcast_to(reset_mask, (n_runs, n_steps))
     norm = resolve_normalization(model, runs, normalization)
     if from_state is None:
         perceived = perceive(model, runs, norm)
     else:
         perceived = from_state.perceive(model, runs)
-    values = kernels.run(model, batch, perceived, start, resets, mask)
+    if reset_values is None:
+        values = kernels.free_run(model, batch, perceived, start)
+    else:
+        if reset_mask is None:
+            reset_mask = ~np.all(np.isnan(reset_values), axis=-1)
+        resets = np.broadcast_to(reset_values, (n_runs, n_steps, len(model.slots)))
+        mask = np.broadcast_to(reset_mask, (n_runs, n_steps))
+        values = kernels.run(model, batch, perceived, start, resets, mask)
     intention_values, intentions, actions = decide(model, batch, values)
     return SimulationResult(model, values, intention_values, intentions, actions, norm)
 

@@ -91,11 +91,12 @@ def _run_jobs(first, last, arguments):  # type: ignore[no-untyped-def]
 
     arguments: theta (B, P); perceived (R, S, n_inputs), normalized; initial (R, n_slots);
     reset_values (R, S, n_slots), NaN = keep the model's value; reset_mask (R, S);
-    iterations; pk_each_iteration; the perception, cognition and linkage tables; the
-    source and target breakpoints; out (B, R, S, n_slots).
+    bias_current (the initial biases are those of the initial states); iterations;
+    pk_each_iteration; the perception, cognition and linkage tables; the source and target
+    breakpoints; out (B, R, S, n_slots).
     """
-    theta, perceived, initial, reset_values, reset_mask = arguments[:5]
-    iterations, pk_each_iteration, perception, cog, links, sbp, tbp, out = arguments[5:]
+    theta, perceived, initial, reset_values, reset_mask, bias_current = arguments[:6]
+    iterations, pk_each_iteration, perception, cog, links, sbp, tbp, out = arguments[6:]
     n_runs, n_steps = perceived.shape[0], perceived.shape[1]
     n_slots = initial.shape[1]
     x = np.empty(n_slots)
@@ -105,7 +106,8 @@ def _run_jobs(first, last, arguments):  # type: ignore[no-untyped-def]
         r = job % n_runs
         th = theta[b]
         x[:] = initial[r]
-        if n_steps == 0 or not reset_mask[r, 0]:  # a reset before step 1 recomputes it anyway
+        # A reset before step 1 recomputes the bias anyway.
+        if not bias_current and (n_steps == 0 or not reset_mask[r, 0]):
             _stage(x, scratch, th, STAGE_BIAS, cog, links, sbp, tbp)
         for s in range(n_steps):
             if reset_mask[r, s]:
@@ -132,16 +134,18 @@ def _serial_kernel(n_jobs, arguments):  # type: ignore[no-untyped-def]
 def _parallel_kernel(n_jobs, arguments):  # type: ignore[no-untyped-def]
     # A parallel loop cannot capture tuples, only arrays and scalars: unpack every table
     # here and pack them again inside the loop.
-    theta, perceived, initial, reset_values, reset_mask = arguments[:5]
-    iterations, pk_each_iteration, perception, cog, links, sbp, tbp, out = arguments[5:]
+    theta, perceived, initial, reset_values, reset_mask, bias_current = arguments[:6]
+    iterations, pk_each_iteration, perception, cog, links, sbp, tbp, out = arguments[6:]
     p0, p1, p2, p3, p4 = perception
     c0, c1, c2, c3 = cog
     l0, l1, l2, l3, l4, l5 = links
     n_chunks = min(n_jobs, CHUNKS)
     for chunk in numba.prange(n_chunks):
         packed = (
-            theta, perceived, initial, reset_values, reset_mask, iterations, pk_each_iteration,
-            (p0, p1, p2, p3, p4), (c0, c1, c2, c3), (l0, l1, l2, l3, l4, l5), sbp, tbp, out,
+            theta, perceived, initial, reset_values, reset_mask, bias_current, iterations,
+            pk_each_iteration,
+            (p0, p1, p2, p3, p4), (c0, c1, c2, c3), (l0, l1, l2, l3, l4, l5), sbp, tbp,
+            out,
         )  # fmt: skip
         _run_jobs(chunk * n_jobs // n_chunks, (chunk + 1) * n_jobs // n_chunks, packed)
 
@@ -166,8 +170,15 @@ def run(
     initial: FloatArray,
     reset_values: FloatArray,
     reset_mask: np.ndarray,
+    *,
+    bias_current: bool = False,
 ) -> FloatArray:
-    """Every slot after every step, shape (B, R, S, n_slots)."""
+    """Every slot after every step, shape (B, R, S, n_slots).
+
+    bias_current: the initial values are the last step of an earlier run, whose biases are
+    already those of its states, so they are not recomputed before step 1 and the run
+    continues that one exactly (recomputing a bias that reads a bias would change it).
+    """
     per, cog, links = model.perception, model.cognition, model.linkages
     n_sets, (n_runs, n_steps) = theta.shape[0], perceived.shape[:2]
     out = np.empty((n_sets, n_runs, n_steps, len(model.slots)))
@@ -180,6 +191,7 @@ def run(
         _kernel_array(initial, np.float64),
         _kernel_array(reset_values, np.float64),
         _kernel_array(reset_mask, np.bool_),
+        bias_current,
         model.iterations,
         model.pk_each_iteration,
         (per.rpk_slots, per.target, per.input, per.family, per.params),
@@ -198,3 +210,20 @@ def run(
     )
     kernel(n_jobs, arguments)
     return out
+
+
+def free_run(
+    model: CompiledModel,
+    theta: FloatArray,
+    perceived: FloatArray,
+    initial: FloatArray,
+    *,
+    bias_current: bool = False,
+) -> FloatArray:
+    """:func:`run` without resets: every slot after every step, shape (B, R, S, n_slots)."""
+    n_runs, n_steps = perceived.shape[:2]
+    reset_values = np.full((n_runs, n_steps, len(model.slots)), np.nan)
+    reset_mask = np.zeros((n_runs, n_steps), dtype=np.bool_)
+    return run(
+        model, theta, perceived, initial, reset_values, reset_mask, bias_current=bias_current
+    )

@@ -15,9 +15,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import sparse
 
 from mmm_toolkit.errors import ParameterError
 from mmm_toolkit.spec.parameters import ParameterInfo
@@ -85,6 +87,15 @@ class DecisionTable:
     sign: FloatArray  # +1 for '>', -1 for '<': active iff sign * (value - threshold) > 0
     action_intention: IntArray
     selection: str
+
+    @cached_property
+    def incidence(self) -> sparse.csr_array:
+        """(intentions x terms) 1 where a term belongs to an intention, in the terms' order."""
+        n_terms = len(self.term_slot)
+        return sparse.csr_array(
+            (np.ones(n_terms), (self.term_intention, np.arange(n_terms))),
+            shape=(len(self.intention_ids), n_terms),
+        )
 
 
 @dataclass(frozen=True)

@@ -1,12 +1,13 @@
 """The model-based controller: candidates predicted from the current state, the best chosen.
 
 Every candidate sequence of the look-ahead (see :mod:`mmm_toolkit.control.prediction`) is
-simulated in one batched call of the compiled model from the controller's estimate of the
-person's state, scored by the declared objective and checked against the declared
-constraints; the lowest cost in the best constraint tier wins, ties keep the candidates'
-order. Horizon 1 is the authors' controller. Longer horizons enumerate every sequence when
-there are at most ``max_sequences``, else a beam search keeps the ``beam`` best partial
-sequences after each decision. With an ensemble of parameter sets, each set has its own
+simulated from the controller's estimate of the person's state, in one batched call of the
+compiled model per decision of the look-ahead (see :mod:`mmm_toolkit.control.sequences`),
+scored by the declared objective and checked against the declared constraints; the lowest
+cost in the best constraint tier wins, ties keep the candidates' order. Horizon 1 is the
+authors' controller. Longer horizons enumerate every sequence when there are at most
+``max_sequences``, else a beam search keeps the ``beam`` best partial sequences after each
+decision. With an ensemble of parameter sets, each set has its own
 estimate; a sequence's cost is the mean or the worst over the sets and a constraint holds
 only when it holds for every set.
 """
@@ -30,9 +31,10 @@ from mmm_toolkit.control.policies import (
 )
 from mmm_toolkit.control.prediction import Lookahead
 from mmm_toolkit.control.problem import STATUSES, ControlProblem, choose
+from mmm_toolkit.control.sequences import PrefixTree, predict
 from mmm_toolkit.data.sessions import DATA_POINT_KINDS
 from mmm_toolkit.errors import ParameterError
-from mmm_toolkit.simulate import ModelState, simulate
+from mmm_toolkit.simulate import ModelState, decide, simulate
 
 Robust = Literal["mean", "worst"]
 #: The status of a candidate the beam search pruned: below every real tier.
@@ -89,12 +91,15 @@ class Controller:
     ) -> tuple[FloatArray, IntArray]:
         """Cost (N,) and status (N,) of candidate sequences (N, k) over every parameter set."""
         inputs, scored = self.lookahead.inputs(sequences, finished)
+        tree = PrefixTree.of(sequences, scored)
         weights = self.weights[: sequences.shape[1]]
+        model = self.problem.model
         costs, statuses = [], []
         for theta, state in zip(self.thetas, states, strict=True):
-            result = simulate(self.problem.model, theta, inputs, from_state=state)
-            costs.append(self.problem.cost(result.values[0][:, scored], weights))
-            statuses.append(self.problem.status(result.actions[0][:, scored]))
+            values = predict(model, theta, state, inputs, tree)
+            actions = decide(model, theta[None, :], values[None])[2][0]
+            costs.append(self.problem.cost(values, weights))
+            statuses.append(self.problem.status(actions))
         if len(costs) == 1:
             return costs[0], statuses[0]
         cost = np.max(costs, axis=0) if self.search.robust == "worst" else np.mean(costs, axis=0)
