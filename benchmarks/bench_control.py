@@ -1,33 +1,37 @@
 """Speed of the model-based controller on the chess/Nao model (run on demand, not a test).
 
-    python benchmarks/bench_control.py [--json]
+    python benchmarks/bench_control.py [--json] [--repeats N]
 
-decision_us: one decision over the 12 candidates, horizon 1 (one batched simulation of 12
-runs x 3 steps, scoring, constraints, choice). horizon3_ms: one decision over the 1,728
-sequences of horizon 3 (one batched simulation of 1,728 runs x 9 steps). baseline_step_us:
-one model step of a 200-step free run through `simulate` in the same process, so that the
-ratios (decision_in_steps, horizon3_in_steps) compare machines and loads; cpu names the CPU.
-The person: a parameter set by the draw rule (seed below), the state after a reset, a
-training table on three levels.
+decision_us: one decision over the 12 candidates, horizon 1 (one batched kernel call of 12
+runs x 3 steps, decision making, scoring, constraints, choice). horizon3_ms: one decision
+over the 1,728 sequences of horizon 3 (one batched kernel call per look-ahead decision over
+the distinct prefixes: 12, 144 and 1,728 runs of 3 steps). baseline_step_us: the baseline
+measured in the same run, one step of a plain kernel run (one run of 1,000 steps, no
+simulate() around it), so that the ratios decision_in_steps and horizon3_in_steps compare
+machines and loads. Each figure is the median over the repeats (each repeat times the
+baseline and both decisions in turn); *_range is the lowest and highest repeat; load is the
+1-minute load average before and after. The person: a parameter set by the draw rule (seed
+below), the state after a reset, a training table on six levels.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
+import os
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from bench_simulate import _best_of
-from machine import cpu_name
+from machine import cpu_name, run_from_command_line
 
 from mmm_toolkit.api import load_model
+from mmm_toolkit.compile import kernels
 from mmm_toolkit.control.controller import Controller, Search
 from mmm_toolkit.control.prediction import Lookahead
 from mmm_toolkit.control.problem import ControlProblem
 from mmm_toolkit.participants import DrawRule, draw_candidates
-from mmm_toolkit.simulate import ModelState, simulate
+from mmm_toolkit.simulate import ModelState
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "chess_nao.yaml"
 SEED = 20261216
@@ -39,6 +43,7 @@ FINISHED = {
     "input.nao_helping": 1.0,
     "input.nao_offering_rewards": 1.0,
 }
+BASELINE_STEPS = 1_000
 
 
 def _training() -> pd.DataFrame:
@@ -56,10 +61,19 @@ def _training() -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
-    args = parser.parse_args()
+def _seconds(function: Callable[[], object], number: int) -> float:
+    """Mean seconds per call over `number` calls."""
+    start = time.perf_counter()
+    for _ in range(number):
+        function()
+    return (time.perf_counter() - start) / number
+
+
+def _median_and_range(samples: list[float]) -> tuple[float, list[float]]:
+    return float(np.median(samples)), [min(samples), max(samples)]
+
+
+def run(repeats: int) -> dict[str, object]:
     loaded = load_model(MODEL, ["simplified", "bias_bored"])
     model = loaded.compile()
     rng = np.random.default_rng(SEED)
@@ -71,25 +85,51 @@ def main() -> None:
     state = state.with_values(model, {"belief.game_difficulty": 0.2, "emotion.bored": -0.3})
     one = Controller(problem, lookahead, theta)
     three = Controller(problem, lookahead, theta, Search(horizon=3))
-    free = rng.random((200, len(model.inputs.ids))) * 3
-    step_us = _best_of(lambda: simulate(model, theta, free), 5, 100) / 200 * 1e6
-    decision_us = _best_of(lambda: one.plan([state], FINISHED, True), 5, 200) * 1e6
-    horizon3_ms = _best_of(lambda: three.plan([state], FINISHED, True), 5, 5) * 1e3
-    results = {
+    perceived = rng.random((1, BASELINE_STEPS, len(model.inputs.ids)))
+    start = model.initial_x[None, :]
+
+    def baseline() -> object:
+        return kernels.free_run(model, theta[None, :], perceived, start)
+
+    def decision() -> object:
+        return one.plan([state], FINISHED, True)
+
+    def horizon_3() -> object:
+        return three.plan([state], FINISHED, True)
+
+    for call in (baseline, decision, horizon_3):
+        call()  # compile and warm up
+    load_before = os.getloadavg()[0]
+    steps, decisions, horizon3 = [], [], []
+    for _ in range(repeats):
+        steps.append(min(_seconds(baseline, 1) for _ in range(5)) / BASELINE_STEPS * 1e6)
+        decisions.append(_seconds(decision, 200) * 1e6)
+        horizon3.append(_seconds(horizon_3, 5) * 1e3)
+    step_us, step_range = _median_and_range(steps)
+    decision_us, decision_range = _median_and_range(decisions)
+    horizon3_ms, horizon3_range = _median_and_range(horizon3)
+    in_steps = np.array(decisions) / np.array(steps)
+    h3_in_steps = np.array(horizon3) * 1e3 / np.array(steps)
+    return {
+        "cpu": cpu_name(),
         "model": "chess_nao, variants simplified + bias_bored",
         "seed": SEED,
-        "cpu": cpu_name(),
+        "repeats": repeats,
+        "load": [load_before, os.getloadavg()[0]],
         "baseline_step_us": step_us,
+        "baseline_step_us_range": step_range,
         "decision_us": decision_us,
+        "decision_us_range": decision_range,
         "horizon3_ms": horizon3_ms,
-        "decision_in_steps": decision_us / step_us,
-        "horizon3_in_steps": horizon3_ms * 1e3 / step_us,
+        "horizon3_ms_range": horizon3_range,
+        "decision_in_steps": float(np.median(in_steps)),
+        "horizon3_in_steps": float(np.median(h3_in_steps)),
+        "numpy": np.__version__,
     }
-    if args.json:
-        print(json.dumps(results))
-        return
-    for key, value in results.items():
-        print(f"{key:20} {value:.3f}" if isinstance(value, float) else f"{key:20} {value}")
+
+
+def main() -> None:
+    run_from_command_line(__doc__ or "", run, repeats=7)
 
 
 if __name__ == "__main__":

@@ -124,16 +124,51 @@ def perceive(
     """
     raw = np.asarray(inputs, dtype=np.float64)
     perceived = raw.copy()
-    table = model.inputs
-    for column in np.flatnonzero(table.keep_last):
-        captured = ~np.isnan(raw[..., column])
-        flag = table.captured_by[column]
-        if flag >= 0:
-            captured &= np.nan_to_num(raw[..., flag]) != 0
-        perceived[..., column] = _hold_last(raw[..., column], captured)
+    for column in np.flatnonzero(model.inputs.keep_last):
+        perceived[..., column] = _hold_last(raw[..., column], _captured(model, raw, column))
     if np.isnan(perceived).any():
         raise DataError("inputs have missing values; only keep_last inputs may have gaps")
     return perceived / divisor_vector(model, normalization)
+
+
+def perceive_after(
+    model: CompiledModel,
+    held: FloatArray,
+    inputs: FloatArray,
+    normalization: Mapping[str, float] | None,
+) -> FloatArray:
+    """Perceived data of raw inputs (..., S, n_inputs) that follow the held values (..., n_inputs)
+    of the keep_last inputs (see :class:`ModelState`)."""
+    if not model.inputs.keep_last.any():
+        return perceive(model, inputs, normalization)
+    # A first row that captures the held values makes perceive hold them from step 1;
+    # other columns 0 (a value perceive accepts), and the row is dropped again.
+    head = np.broadcast_to(held[..., None, :], (*inputs.shape[:-2], 1, inputs.shape[-1])).copy()
+    flags = model.inputs.captured_by[model.inputs.keep_last]
+    head[..., flags[flags >= 0]] = 1.0
+    both = np.concatenate([head, inputs], axis=-2)
+    return perceive(model, both, normalization)[..., 1:, :]
+
+
+def held_after(model: CompiledModel, held: FloatArray, inputs: FloatArray) -> FloatArray:
+    """The held values (..., n_inputs) after raw inputs (..., S, n_inputs) that follow `held`."""
+    raw = np.asarray(inputs, dtype=np.float64)
+    result = np.array(np.broadcast_to(held, (*raw.shape[:-2], raw.shape[-1])))
+    for column in np.flatnonzero(model.inputs.keep_last):
+        values = np.concatenate([result[..., column, None], raw[..., column]], axis=-1)
+        captured = _captured(model, raw, column)
+        before = np.ones((*captured.shape[:-1], 1), dtype=bool)  # the held value itself
+        result[..., column] = _hold_last(values, np.concatenate([before, captured], -1))[..., -1]
+    return result
+
+
+def _captured(model: CompiledModel, raw: FloatArray, column: int | np.integer) -> BoolArray:
+    """Where a keep_last input is captured: a value, and its capture flag true if it has one."""
+    captured = ~np.isnan(raw[..., column])
+    flag = model.inputs.captured_by[column]
+    if flag >= 0:
+        captured &= np.nan_to_num(raw[..., flag]) != 0
+    return captured
 
 
 def _hold_last(values: FloatArray, captured: BoolArray) -> FloatArray:
@@ -278,27 +313,11 @@ class ModelState:
 
     def perceive(self, model: CompiledModel, inputs: FloatArray) -> FloatArray:
         """Perceived data of raw inputs (..., S, n_inputs) that follow this state."""
-        if not model.inputs.keep_last.any():
-            return perceive(model, inputs, self.normalization)
-        # A first row that captures the held values makes perceive hold them from step 1;
-        # other columns 0 (a value perceive accepts), and the row is dropped again.
-        head = np.broadcast_to(self.held, (*inputs.shape[:-2], 1, inputs.shape[-1])).copy()
-        flags = model.inputs.captured_by[model.inputs.keep_last]
-        head[..., flags[flags >= 0]] = 1.0
-        both = np.concatenate([head, inputs], axis=-2)
-        return perceive(model, both, self.normalization)[..., 1:, :]
+        return perceive_after(model, self.held, inputs, self.normalization)
 
     def after(self, model: CompiledModel, inputs: FloatArray, x: FloatArray) -> ModelState:
         """The state after the steps with raw `inputs` (S, n_inputs) that ended at slots `x`."""
-        raw = np.asarray(inputs, dtype=np.float64)
-        held = self.held.copy()
-        table = model.inputs
-        for column in np.flatnonzero(table.keep_last):
-            captured = ~np.isnan(raw[:, column])
-            if table.captured_by[column] >= 0:
-                captured &= np.nan_to_num(raw[:, table.captured_by[column]]) != 0
-            if captured.any():
-                held[column] = raw[np.flatnonzero(captured)[-1], column]
+        held = held_after(model, self.held, inputs)
         return ModelState(np.array(x, dtype=np.float64), held, self.normalization)
 
     def with_values(self, model: CompiledModel, values: Mapping[str, float]) -> ModelState:

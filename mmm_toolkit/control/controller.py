@@ -88,15 +88,20 @@ class Controller:
         states: Sequence[ModelState],
         sequences: IntArray,
         finished: Mapping[str, float] | None,
+        tree: PrefixTree | None = None,
     ) -> tuple[FloatArray, IntArray]:
-        """Cost (N,) and status (N,) of candidate sequences (N, k) over every parameter set."""
-        inputs, scored = self.lookahead.inputs(sequences, finished)
-        tree = PrefixTree.of(sequences, scored)
+        """Cost (N,) and status (N,) of candidate sequences (N, k) over every parameter set
+        (`tree`: theirs, when known)."""
+        tree = tree or PrefixTree.of(sequences)
+        levels = [
+            self.lookahead.level(k, sequences[first], finished)
+            for k, first in enumerate(tree.representative)
+        ]
         weights = self.weights[: sequences.shape[1]]
         model = self.problem.model
         costs, statuses = [], []
         for theta, state in zip(self.thetas, states, strict=True):
-            values = predict(model, theta, state, inputs, tree)
+            values = predict(model, theta, state, levels, tree)
             actions = decide(model, theta[None, :], values[None])[2][0]
             costs.append(self.problem.cost(values, weights))
             statuses.append(self.problem.status(actions))
@@ -115,18 +120,20 @@ class Controller:
         first = self.problem.allowed(reward_allowed)
         everything = np.arange(len(self.problem.candidates))
         horizon = self.search.horizon
+        tree = None
         if len(first) * len(everything) ** (horizon - 1) <= self.search.max_sequences:
-            sequences = self._every_sequence(reward_allowed)
+            sequences, tree = self._every_sequence(reward_allowed)
         else:
             sequences = self._beam(states, finished, first, everything)
-        cost, status = self.evaluate(states, sequences, finished)
+        cost, status = self.evaluate(states, sequences, finished, tree)
         return self._summarize(first, sequences, cost, status)
 
     @functools.cache  # noqa: B019 -- one controller per session, a few keys
-    def _every_sequence(self, reward_allowed: bool) -> IntArray:
+    def _every_sequence(self, reward_allowed: bool) -> tuple[IntArray, PrefixTree]:
         first = self.problem.allowed(reward_allowed)
         levels = [first] + [np.arange(len(self.problem.candidates))] * (self.search.horizon - 1)
-        return np.array(list(itertools.product(*levels)), dtype=np.int64)
+        sequences = np.array(list(itertools.product(*levels)), dtype=np.int64)
+        return sequences, PrefixTree.of(sequences)
 
     def _beam(
         self,

@@ -124,20 +124,33 @@ class Lookahead:
         finished: the end inputs of the episode that has just finished (its reward is the
         first decision's), or None at a session's start.
         """
-        problem = self.problem
-        blocks: list[FloatArray] = []
-        scored: list[int] = []
-        for k in range(sequences.shape[1]):
-            if k == 0 and finished is not None:
-                row = np.array([float(finished.get(i, 0.0)) for i in problem.model.inputs.ids])
-                block = np.broadcast_to(row, (len(sequences), 1, len(row))).copy()
-                blocks.append(self._set_reward(block, sequences[:, 0]))
-            elif k > 0:
-                end = self._end_rows[sequences[:, k - 1]]
-                blocks.append(self._set_reward(end, sequences[:, k]))
-            blocks.append(self._start_rows[sequences[:, k]])
-            scored.append(sum(b.shape[1] for b in blocks) - 1)
-        return np.concatenate(blocks, axis=1), np.array(scored, dtype=np.int64)
+        levels = [self.level(k, sequences, finished) for k in range(sequences.shape[1])]
+        scored = np.cumsum([level.shape[1] for level in levels]) - 1
+        return np.concatenate(levels, axis=1), scored.astype(np.int64)
+
+    def level(
+        self, k: int, sequences: IntArray, finished: Mapping[str, float] | None
+    ) -> FloatArray:
+        """Raw inputs (N, steps, n_inputs) of decision k of sequences (N, > k), scored at the
+        last step: the episode before ends with the decision's reward, the chosen one starts."""
+        chosen = sequences[:, k]
+        if k > 0:
+            return self._following[sequences[:, k - 1], chosen]
+        if finished is None:
+            return self._start_rows[chosen]
+        row = np.array([float(finished.get(i, 0.0)) for i in self.problem.model.inputs.ids])
+        block = np.broadcast_to(row, (len(chosen), 1, len(row))).copy()
+        return np.concatenate([self._set_reward(block, chosen), self._start_rows[chosen]], axis=1)
+
+    @functools.cached_property
+    def _following(self) -> FloatArray:
+        """Per pair of candidates (C, C, steps, n_inputs): the end of the episode the first
+        began, with the second's reward, and the start of the episode the second begins."""
+        count = len(self.problem.candidates)
+        before, chosen = np.divmod(np.arange(count * count), count)
+        end = self._set_reward(self._end_rows[before], chosen)
+        rows = np.concatenate([end, self._start_rows[chosen]], axis=1)
+        return rows.reshape(count, count, *rows.shape[1:])
 
     @functools.cached_property
     def _start_rows(self) -> FloatArray:

@@ -3,40 +3,38 @@
 Sequences that begin alike predict alike until they part. Level k of a look-ahead (the
 steps of its decision k) is therefore simulated once per distinct prefix of k + 1
 decisions, in one batched kernel call per level; each run continues the run of its prefix
-without the biases recomputed, so its steps equal those of the one long run bit for bit.
-Horizon 3 over 12 candidates simulates 12 + 144 + 1,728 prefixes of one level each instead
-of 1,728 runs of all three levels.
+(its slot values, without the biases recomputed, and its held keep_last inputs), so its
+steps equal those of the one long run bit for bit. Horizon 3 over 12 candidates simulates
+12 + 144 + 1,728 prefixes of one level each instead of 1,728 runs of all three levels.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from mmm_toolkit.compile import kernels
 from mmm_toolkit.compile.model import CompiledModel, FloatArray, IntArray
-from mmm_toolkit.simulate import ModelState
+from mmm_toolkit.simulate import ModelState, held_after, perceive_after
 
 
 @dataclass(frozen=True)
 class PrefixTree:
     """The distinct prefixes of candidate sequences (N, h), level by level.
 
-    Level k spans the steps bounds[k] to bounds[k + 1] - 1 of a sequence's inputs and ends
-    at its scored step. Per level: ``representative``, one sequence of each distinct prefix;
-    ``parent``, each prefix's prefix on the level before (level 0: 0, the root); ``prefix``,
-    each sequence's prefix.
+    Per level: ``representative``, one sequence of each distinct prefix; ``parent``, each
+    prefix's prefix on the level before (level 0: 0, the root); ``prefix``, each sequence's
+    prefix.
     """
 
-    bounds: IntArray
     representative: tuple[IntArray, ...]
     parent: tuple[IntArray, ...]
     prefix: tuple[IntArray, ...]
 
     @classmethod
-    def of(cls, sequences: IntArray, scored: IntArray) -> PrefixTree:
-        """The tree of sequences (N, h) whose level k ends at the step scored[k]."""
+    def of(cls, sequences: IntArray) -> PrefixTree:
         representative: list[IntArray] = []
         parent: list[IntArray] = []
         prefix: list[IntArray] = []
@@ -50,29 +48,29 @@ class PrefixTree:
             representative.append(first)
             prefix.append(inverse)
             code = inverse.astype(np.int64)
-        bounds = np.concatenate([[0], np.asarray(scored) + 1]).astype(np.int64)
-        return cls(bounds, tuple(representative), tuple(parent), tuple(prefix))
+        return cls(tuple(representative), tuple(parent), tuple(prefix))
 
 
 def predict(
     model: CompiledModel,
     theta: FloatArray,
     state: ModelState,
-    inputs: FloatArray,
+    levels: Sequence[FloatArray],
     tree: PrefixTree,
 ) -> FloatArray:
-    """Every slot at the scored steps (N, h, n_slots) of sequences with raw inputs (N, S, n).
+    """Every slot at the last step of each level (N, h, n_slots), for one parameter set (P,).
 
-    theta: one parameter set (P,); the sequences continue from `state`.
+    levels: per level k, the raw inputs (P_k, steps, n_inputs) of its distinct prefixes, in
+    the order of ``tree.representative[k]``; the sequences continue from `state`.
     """
-    # Perceived once over the whole sequences: a keep_last input holds across levels.
-    perceived = state.perceive(model, inputs)
     batch = theta[None, :]
     scored: list[FloatArray] = []
-    last = state.x[None, :]  # the root: every prefix of level 0 continues the state
-    for k, (first, end) in enumerate(zip(tree.bounds[:-1], tree.bounds[1:], strict=True)):
-        rows = perceived[tree.representative[k], first:end]
-        start = last[tree.parent[k]]
-        last = kernels.free_run(model, batch, rows, start, bias_current=k > 0)[0, :, -1]
+    last, held = state.x[None, :], state.held[None, :]  # the root
+    for k, raw in enumerate(levels):
+        parent = tree.parent[k]
+        perceived = perceive_after(model, held[parent], raw, state.normalization)
+        start = last[parent]
+        last = kernels.free_run(model, batch, perceived, start, bias_current=k > 0)[0, :, -1]
+        held = held_after(model, held[parent], raw)
         scored.append(last[tree.prefix[k]])
     return np.stack(scored, axis=1)

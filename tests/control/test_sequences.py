@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 from test_controller import FINISHED, NORMALIZATION, training_frame
 from test_simulate import TOY, VALUES, _write
+from test_state import keep_last_toy  # noqa: F401 -- a fixture
 
 from mmm_toolkit.api import LoadedModel, load_model
-from mmm_toolkit.compile import kernels
+from mmm_toolkit.compile import CompiledModel, kernels
 from mmm_toolkit.control.controller import Controller, Search
 from mmm_toolkit.control.prediction import Lookahead
 from mmm_toolkit.control.problem import ControlProblem
@@ -22,8 +23,7 @@ from mmm_toolkit.simulate import ModelState, perceive, simulate
 
 def test_the_tree_of_a_few_sequences() -> None:
     sequences = np.array([[0, 1, 0], [0, 1, 2], [0, 2, 2], [3, 1, 1]])
-    tree = PrefixTree.of(sequences, np.array([0, 3, 5]))
-    assert tree.bounds.tolist() == [0, 1, 4, 6]
+    tree = PrefixTree.of(sequences)
     # level 0: prefixes (0) (3); level 1: (0,1) (0,2) (3,1); level 2: every sequence
     assert [r.tolist() for r in tree.representative] == [[0, 3], [0, 2, 3], [0, 1, 2, 3]]
     assert [p.tolist() for p in tree.prefix] == [[0, 0, 0, 1], [0, 0, 1, 2], [0, 1, 2, 3]]
@@ -48,7 +48,7 @@ def test_candidate_costs_equal_those_of_simulate(chess: LoadedModel, horizon: in
         state = _random_state(start, rng, model.state_slots)
         controller = Controller(problem, lookahead, theta, Search(horizon=horizon))
         for finished, reward_allowed in ((FINISHED, True), (None, False)):
-            sequences = controller._every_sequence(reward_allowed)
+            sequences, _ = controller._every_sequence(reward_allowed)
             cost, status = controller.evaluate([state], sequences, finished)
             inputs, scored = lookahead.inputs(sequences, finished)
             result = simulate(model, theta, inputs, from_state=state)
@@ -84,18 +84,42 @@ def test_a_continued_run_equals_the_long_one(bias_chain: LoadedModel) -> None:
     assert not np.array_equal(again, whole[:, :, 3:])  # the recomputed bias differs
 
 
+def _levels_against_simulate(model: CompiledModel, rows: np.ndarray, state: ModelState) -> None:
+    """Sequences of two decisions over three choices, rows (3, 3, steps, n_inputs): per
+    first decision and per pair its inputs; the levels' predictions equal simulate()'s."""
+    theta = model.parameter_vector(VALUES)
+    sequences = np.array([[0, 0], [0, 1], [1, 0], [1, 1], [1, 2]])
+    whole = np.concatenate(
+        [rows[sequences[:, 0], 0], rows[sequences[:, 0], sequences[:, 1]]], axis=1
+    )
+    tree = PrefixTree.of(sequences)
+    levels = [rows[sequences[tree.representative[0], 0], 0]]
+    pairs = sequences[tree.representative[1]]
+    levels.append(rows[pairs[:, 0], pairs[:, 1]])
+    values = predict(model, theta, state, levels, tree)
+    steps = rows.shape[2]
+    expected = simulate(model, theta, whole, from_state=state).values[0][:, [steps - 1, -1]]
+    assert values.tolist() == expected.tolist()
+
+
 def test_levels_of_a_model_whose_bias_reads_a_bias(bias_chain: LoadedModel) -> None:
     model = bias_chain.compile()
-    theta = model.parameter_vector(VALUES)
-    rng = np.random.default_rng(5)
-    sequences = np.array([[0, 0], [0, 1], [1, 0], [1, 1], [1, 2]])
-    # per sequence its own inputs: two steps per level, alike where the prefixes are alike
+    rows = np.random.default_rng(5).uniform(0, 4, (3, 3, 2, len(model.inputs.ids)))
+    _levels_against_simulate(model, rows, ModelState.start(model, {"input.effort": 4.0}))
+
+
+def test_levels_hold_the_keep_last_inputs(keep_last_toy: CompiledModel) -> None:  # noqa: F811
+    model = keep_last_toy
+    rng = np.random.default_rng(6)
     rows = rng.uniform(0, 4, (3, 3, 2, len(model.inputs.ids)))
-    level0 = rows[sequences[:, 0], 0]
-    level1 = rows[sequences[:, 0], sequences[:, 1]]
-    inputs = np.concatenate([level0, level1], axis=1)
+    ids = model.inputs.ids
+    effort, seen = ids.index("input.effort"), ids.index("input.seen")
+    rows[..., seen] = rng.random(rows.shape[:-1]) < 0.5
+    rows[..., effort][rng.random(rows.shape[:-1]) < 0.3] = np.nan
+    rows[1, :, :, seen] = 0.0  # the second choice's level 0 captures nothing: held from before
     state = ModelState.start(model, {"input.effort": 4.0})
-    tree = PrefixTree.of(sequences, np.array([1, 3]))
-    values = predict(model, theta, state, inputs, tree)
-    expected = simulate(model, theta, inputs, from_state=state).values[0][:, [1, 3]]
-    assert values.tolist() == expected.tolist()
+    before = np.zeros((1, len(ids)))
+    before[0, effort], before[0, seen] = 3.5, 1.0
+    state = state.after(model, before, state.x)
+    assert state.held[effort] == 3.5
+    _levels_against_simulate(model, rows, state)
