@@ -5,18 +5,21 @@
 decision_us: one decision over the 12 candidates, horizon 1 (one batched kernel call of 12
 runs x 3 steps, decision making, scoring, constraints, choice). horizon3_ms: one decision
 over the 1,728 sequences of horizon 3 (one batched kernel call per look-ahead decision over
-the distinct prefixes: 12, 144 and 1,728 runs of 3 steps). baseline_step_us: the baseline
-measured in the same run, one step of a plain kernel run (one run of 1,000 steps, no
-simulate() around it), so that the ratios decision_in_steps and horizon3_in_steps compare
-machines and loads. Each figure is the median over the repeats (each repeat times the
-baseline and both decisions in turn); *_range is the lowest and highest repeat; load is the
-1-minute load average before and after. The person: a parameter set by the draw rule (seed
-below), the state after a reset, a training table on six levels.
+the distinct prefixes: 12, 144 and 1,728 runs of 3 steps; the last one goes to the parallel
+kernel); horizon3_serial_ms: the same with every call on the calling thread.
+baseline_step_us: the baseline measured in the same run, one step of a plain kernel run (one
+run of 1,000 steps, no simulate() around it), so that the ratios decision_in_steps and
+horizon3_in_steps compare machines and loads. Each figure is the median over the repeats
+(each repeat times the baseline, 100 runs, and the decisions in turn, each a mean over
+0.1-1 s); *_range is the lowest and
+highest repeat; load is the 1-minute load average before and after. The person: a parameter
+set by the draw rule (seed below), the state after a reset, a training table on six levels.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -69,6 +72,16 @@ def _seconds(function: Callable[[], object], number: int) -> float:
     return (time.perf_counter() - start) / number
 
 
+def _serial(measure: Callable[[], float]) -> float:
+    """A measurement with every kernel call on the calling thread (no parallel kernel)."""
+    saved = kernels.PARALLEL_WORK
+    kernels.PARALLEL_WORK = sys.maxsize
+    try:
+        return measure()
+    finally:
+        kernels.PARALLEL_WORK = saved
+
+
 def _median_and_range(samples: list[float]) -> tuple[float, list[float]]:
     return float(np.median(samples)), [min(samples), max(samples)]
 
@@ -100,11 +113,12 @@ def run(repeats: int) -> dict[str, object]:
     for call in (baseline, decision, horizon_3):
         call()  # compile and warm up
     load_before = os.getloadavg()[0]
-    steps, decisions, horizon3 = [], [], []
+    steps, decisions, horizon3, serial = [], [], [], []
     for _ in range(repeats):
-        steps.append(min(_seconds(baseline, 1) for _ in range(5)) / BASELINE_STEPS * 1e6)
+        steps.append(_seconds(baseline, 100) / BASELINE_STEPS * 1e6)
         decisions.append(_seconds(decision, 200) * 1e6)
         horizon3.append(_seconds(horizon_3, 5) * 1e3)
+        serial.append(_serial(lambda: _seconds(horizon_3, 5) * 1e3))
     step_us, step_range = _median_and_range(steps)
     decision_us, decision_range = _median_and_range(decisions)
     horizon3_ms, horizon3_range = _median_and_range(horizon3)
@@ -122,6 +136,8 @@ def run(repeats: int) -> dict[str, object]:
         "decision_us_range": decision_range,
         "horizon3_ms": horizon3_ms,
         "horizon3_ms_range": horizon3_range,
+        "horizon3_serial_ms": float(np.median(serial)),
+        "horizon3_serial_ms_range": [min(serial), max(serial)],
         "decision_in_steps": float(np.median(in_steps)),
         "horizon3_in_steps": float(np.median(h3_in_steps)),
         "numpy": np.__version__,

@@ -154,6 +154,8 @@ def held_after(model: CompiledModel, held: FloatArray, inputs: FloatArray) -> Fl
     """The held values (..., n_inputs) after raw inputs (..., S, n_inputs) that follow `held`."""
     raw = np.asarray(inputs, dtype=np.float64)
     result = np.array(np.broadcast_to(held, (*raw.shape[:-2], raw.shape[-1])))
+    if not model.inputs.keep_last.any():
+        return result
     for column in np.flatnonzero(model.inputs.keep_last):
         values = np.concatenate([result[..., column, None], raw[..., column]], axis=-1)
         captured = _captured(model, raw, column)
