@@ -9,11 +9,11 @@ the distinct prefixes: 12, 144 and 1,728 runs of 3 steps; the last one goes to t
 kernel); horizon3_serial_ms: the same with every call on the calling thread.
 baseline_step_us: the baseline measured in the same run, one step of a plain kernel run (one
 run of 1,000 steps, no simulate() around it), so that the ratios decision_in_steps and
-horizon3_in_steps compare machines and loads. Each figure is the median over the repeats
-(each repeat times the baseline, 100 runs, and the decisions in turn, each a mean over
-0.1-1 s); *_range is the lowest and
-highest repeat; load is the 1-minute load average before and after. The person: a parameter
-set by the draw rule (seed below), the state after a reset, a training table on six levels.
+horizon3_in_steps compare machines and loads. Each figure is the median over the repeats;
+a repeat times the baseline (100 runs) and the decisions in turn, each a mean over 0.1-1 s;
+*_range is the lowest and highest repeat; load is the 1-minute load average before and
+after. The person: a parameter set by the draw rule (seed below), the state after a reset,
+a training table on six levels.
 """
 
 from __future__ import annotations

@@ -294,13 +294,16 @@ class ModelState:
 
     x: every slot's value after the last step (or the initial values); held: per input, the
     last captured real-life value of a keep_last input (0 before any capture, as perceive
-    holds it; other inputs 0); normalization: the divisors the run perceives with.
-    Continuing from the state after steps 1..k gives exactly the steps k+1.. of one run.
+    holds it; other inputs 0); normalization: the divisors the run perceives with;
+    bias_current: the biases in x are those the last step computed (not after a start or a
+    reset, which the next step recomputes them from). Continuing from the state after steps
+    1..k gives exactly the steps k+1.. of one run.
     """
 
     x: FloatArray
     held: FloatArray
     normalization: Mapping[str, float]
+    bias_current: bool = False
 
     @classmethod
     def start(
@@ -320,7 +323,7 @@ class ModelState:
     def after(self, model: CompiledModel, inputs: FloatArray, x: FloatArray) -> ModelState:
         """The state after the steps with raw `inputs` (S, n_inputs) that ended at slots `x`."""
         held = held_after(model, self.held, inputs)
-        return ModelState(np.array(x, dtype=np.float64), held, self.normalization)
+        return ModelState(np.array(x, dtype=np.float64), held, self.normalization, True)
 
     def with_values(self, model: CompiledModel, values: Mapping[str, float]) -> ModelState:
         """The state with some states set (a reset from answers); NaN values keep the state's."""
@@ -328,7 +331,7 @@ class ModelState:
         for variable_id, value in values.items():
             if not np.isnan(value):
                 x[model.slot(variable_id)] = float(value)
-        return replace(self, x=x)
+        return replace(self, x=x, bias_current=False)
 
 
 def simulate(
@@ -350,16 +353,18 @@ def simulate(
     normalization: divisor per normalized input; None = the maxima of `inputs` (the study's
     per-person rule), recorded in the result.
     from_state: continue from where an earlier simulation stands (its slot values, held
-    inputs and normalization) instead of `initial` and `normalization`: the steps are then
-    those of one run over the earlier inputs and these.
+    inputs, normalization and whether its biases are current) instead of `initial` and
+    `normalization`: the steps are then those of one run over the earlier inputs and these.
     """
     batch = _theta_batch(model, theta)
     raw = np.asarray(inputs, dtype=np.float64)
     runs = raw[None] if raw.ndim == 2 else raw
+    bias_current = False
     if from_state is not None:
         if initial is not None or normalization is not None:
             raise ParameterError("give either from_state or initial and normalization, not both")
         initial, normalization = from_state.x, from_state.normalization
+        bias_current = from_state.bias_current
     n_runs, n_steps = runs.shape[:2]
     start = np.broadcast_to(
         model.initial_x if initial is None else initial, (n_runs, len(model.slots))
@@ -370,13 +375,15 @@ def simulate(
     else:
         perceived = from_state.perceive(model, runs)
     if reset_values is None:
-        values = kernels.free_run(model, batch, perceived, start)
+        values = kernels.free_run(model, batch, perceived, start, bias_current=bias_current)
     else:
         if reset_mask is None:
             reset_mask = ~np.all(np.isnan(reset_values), axis=-1)
         resets = np.broadcast_to(reset_values, (n_runs, n_steps, len(model.slots)))
         mask = np.broadcast_to(reset_mask, (n_runs, n_steps))
-        values = kernels.run(model, batch, perceived, start, resets, mask)
+        values = kernels.run(
+            model, batch, perceived, start, resets, mask, bias_current=bias_current
+        )
     intention_values, intentions, actions = decide(model, batch, values)
     return SimulationResult(model, values, intention_values, intentions, actions, norm)
 

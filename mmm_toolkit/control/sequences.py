@@ -4,8 +4,9 @@ Sequences that begin alike predict alike until they part. Level k of a look-ahea
 steps of its decision k) is therefore simulated once per distinct prefix of k + 1
 decisions, in one batched kernel call per level; each run continues the run of its prefix
 (its slot values, without the biases recomputed, and its held keep_last inputs), so its
-steps equal those of the one long run bit for bit. Horizon 3 over 12 candidates simulates
-12 + 144 + 1,728 prefixes of one level each instead of 1,728 runs of all three levels.
+steps equal those of the one long run from the state bit for bit. Horizon 3 over 12
+candidates simulates 12 + 144 + 1,728 prefixes of one level each instead of 1,728 runs of
+all three levels.
 """
 
 from __future__ import annotations
@@ -70,7 +71,8 @@ def predict(
         parent = tree.parent[k]
         perceived = perceive_after(model, held[parent], raw, state.normalization)
         start = last[parent]
-        last = kernels.free_run(model, batch, perceived, start, bias_current=k > 0)[0, :, -1]
+        current = k > 0 or state.bias_current
+        last = kernels.free_run(model, batch, perceived, start, bias_current=current)[0, :, -1]
         held = held_after(model, held[parent], raw)
         scored.append(last[tree.prefix[k]])
     return np.stack(scored, axis=1)

@@ -69,6 +69,21 @@ def bias_chain(tmp_path: Path) -> LoadedModel:
     return load_model(_write(tmp_path, document))
 
 
+def test_a_model_state_stepped_equals_one_run(bias_chain: LoadedModel) -> None:
+    model = bias_chain.compile()
+    theta = model.parameter_vector(VALUES)
+    raw = np.random.default_rng(4).uniform(0, 4, (5, len(model.inputs.ids)))
+    normalization = {"input.effort": 4.0}
+    whole = simulate(model, theta, raw, normalization=normalization).values[0, 0]
+    state = ModelState.start(model, normalization)
+    for k in range(len(raw)):
+        step = simulate(model, theta, raw[k : k + 1], from_state=state).values[0, 0, -1]
+        state = state.after(model, raw[k : k + 1], step)
+        assert step.tolist() == whole[k].tolist()
+    assert state.bias_current
+    assert not state.with_values(model, {"emotion.tired": 0.1}).bias_current
+
+
 def test_a_continued_run_equals_the_long_one(bias_chain: LoadedModel) -> None:
     model = bias_chain.compile()
     theta = model.parameter_vector(VALUES)[None, :]
