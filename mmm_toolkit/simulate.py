@@ -11,7 +11,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
-from scipy import sparse
 
 from mmm_toolkit.compile import kernels
 from mmm_toolkit.compile.model import BoolArray, CompiledModel, FloatArray
@@ -125,16 +124,53 @@ def perceive(
     """
     raw = np.asarray(inputs, dtype=np.float64)
     perceived = raw.copy()
-    table = model.inputs
-    for column in np.flatnonzero(table.keep_last):
-        captured = ~np.isnan(raw[..., column])
-        flag = table.captured_by[column]
-        if flag >= 0:
-            captured &= np.nan_to_num(raw[..., flag]) != 0
-        perceived[..., column] = _hold_last(raw[..., column], captured)
+    for column in np.flatnonzero(model.inputs.keep_last):
+        perceived[..., column] = _hold_last(raw[..., column], _captured(model, raw, column))
     if np.isnan(perceived).any():
         raise DataError("inputs have missing values; only keep_last inputs may have gaps")
     return perceived / divisor_vector(model, normalization)
+
+
+def perceive_after(
+    model: CompiledModel,
+    held: FloatArray,
+    inputs: FloatArray,
+    normalization: Mapping[str, float] | None,
+) -> FloatArray:
+    """Perceived data of raw inputs (..., S, n_inputs) that follow the held values (..., n_inputs)
+    of the keep_last inputs (see :class:`ModelState`)."""
+    if not model.inputs.keep_last.any():
+        return perceive(model, inputs, normalization)
+    # A first row that captures the held values makes perceive hold them from step 1;
+    # other columns 0 (a value perceive accepts), and the row is dropped again.
+    head = np.broadcast_to(held[..., None, :], (*inputs.shape[:-2], 1, inputs.shape[-1])).copy()
+    flags = model.inputs.captured_by[model.inputs.keep_last]
+    head[..., flags[flags >= 0]] = 1.0
+    both = np.concatenate([head, inputs], axis=-2)
+    return perceive(model, both, normalization)[..., 1:, :]
+
+
+def held_after(model: CompiledModel, held: FloatArray, inputs: FloatArray) -> FloatArray:
+    """The held values (..., n_inputs) after raw inputs (..., S, n_inputs) that follow `held`."""
+    raw = np.asarray(inputs, dtype=np.float64)
+    result = np.array(np.broadcast_to(held, (*raw.shape[:-2], raw.shape[-1])))
+    if not model.inputs.keep_last.any():
+        return result
+    for column in np.flatnonzero(model.inputs.keep_last):
+        values = np.concatenate([result[..., column, None], raw[..., column]], axis=-1)
+        captured = _captured(model, raw, column)
+        before = np.ones((*captured.shape[:-1], 1), dtype=bool)  # the held value itself
+        result[..., column] = _hold_last(values, np.concatenate([before, captured], -1))[..., -1]
+    return result
+
+
+def _captured(model: CompiledModel, raw: FloatArray, column: int | np.integer) -> BoolArray:
+    """Where a keep_last input is captured: a value, and its capture flag true if it has one."""
+    captured = ~np.isnan(raw[..., column])
+    flag = model.inputs.captured_by[column]
+    if flag >= 0:
+        captured &= np.nan_to_num(raw[..., flag]) != 0
+    return captured
 
 
 def _hold_last(values: FloatArray, captured: BoolArray) -> FloatArray:
@@ -192,18 +228,14 @@ def _term_sums(model: CompiledModel, theta: FloatArray, values: FloatArray) -> F
     """Per intention, the sum of its weighted terms (B, R, S, n_intentions).
 
     Linear in the number of terms: each term's product is added to its intention through a
-    sparse (terms x intentions) incidence matrix.
+    sparse (intentions x terms) incidence matrix, built once per model.
     """
     table = model.decision
     n_terms, n_intentions = len(table.term_slot), len(table.intention_ids)
     products = values[..., table.term_slot] * theta[:, None, None, table.term_param]
-    incidence = sparse.csr_array(
-        (np.ones(n_terms), (np.arange(n_terms), table.term_intention)),
-        shape=(n_terms, n_intentions),
-    )
     # Explicit row counts: -1 cannot be inferred when a model has no terms.
     rows = int(np.prod(values.shape[:3]))
-    sums = incidence.T @ products.reshape(rows, n_terms).T
+    sums = table.incidence @ products.reshape(rows, n_terms).T
     return np.asarray(sums.T).reshape(*values.shape[:3], n_intentions)
 
 
@@ -262,13 +294,16 @@ class ModelState:
 
     x: every slot's value after the last step (or the initial values); held: per input, the
     last captured real-life value of a keep_last input (0 before any capture, as perceive
-    holds it; other inputs 0); normalization: the divisors the run perceives with.
-    Continuing from the state after steps 1..k gives exactly the steps k+1.. of one run.
+    holds it; other inputs 0); normalization: the divisors the run perceives with;
+    bias_current: the biases in x are those the last step computed (not after a start or a
+    reset, which the next step recomputes them from). Continuing from the state after steps
+    1..k gives exactly the steps k+1.. of one run.
     """
 
     x: FloatArray
     held: FloatArray
     normalization: Mapping[str, float]
+    bias_current: bool = False
 
     @classmethod
     def start(
@@ -283,28 +318,12 @@ class ModelState:
 
     def perceive(self, model: CompiledModel, inputs: FloatArray) -> FloatArray:
         """Perceived data of raw inputs (..., S, n_inputs) that follow this state."""
-        if not model.inputs.keep_last.any():
-            return perceive(model, inputs, self.normalization)
-        # A first row that captures the held values makes perceive hold them from step 1;
-        # other columns 0 (a value perceive accepts), and the row is dropped again.
-        head = np.broadcast_to(self.held, (*inputs.shape[:-2], 1, inputs.shape[-1])).copy()
-        flags = model.inputs.captured_by[model.inputs.keep_last]
-        head[..., flags[flags >= 0]] = 1.0
-        both = np.concatenate([head, inputs], axis=-2)
-        return perceive(model, both, self.normalization)[..., 1:, :]
+        return perceive_after(model, self.held, inputs, self.normalization)
 
     def after(self, model: CompiledModel, inputs: FloatArray, x: FloatArray) -> ModelState:
         """The state after the steps with raw `inputs` (S, n_inputs) that ended at slots `x`."""
-        raw = np.asarray(inputs, dtype=np.float64)
-        held = self.held.copy()
-        table = model.inputs
-        for column in np.flatnonzero(table.keep_last):
-            captured = ~np.isnan(raw[:, column])
-            if table.captured_by[column] >= 0:
-                captured &= np.nan_to_num(raw[:, table.captured_by[column]]) != 0
-            if captured.any():
-                held[column] = raw[np.flatnonzero(captured)[-1], column]
-        return ModelState(np.array(x, dtype=np.float64), held, self.normalization)
+        held = held_after(model, self.held, inputs)
+        return ModelState(np.array(x, dtype=np.float64), held, self.normalization, True)
 
     def with_values(self, model: CompiledModel, values: Mapping[str, float]) -> ModelState:
         """The state with some states set (a reset from answers); NaN values keep the state's."""
@@ -312,7 +331,7 @@ class ModelState:
         for variable_id, value in values.items():
             if not np.isnan(value):
                 x[model.slot(variable_id)] = float(value)
-        return replace(self, x=x)
+        return replace(self, x=x, bias_current=False)
 
 
 def simulate(
@@ -334,33 +353,37 @@ def simulate(
     normalization: divisor per normalized input; None = the maxima of `inputs` (the study's
     per-person rule), recorded in the result.
     from_state: continue from where an earlier simulation stands (its slot values, held
-    inputs and normalization) instead of `initial` and `normalization`: the steps are then
-    those of one run over the earlier inputs and these.
+    inputs, normalization and whether its biases are current) instead of `initial` and
+    `normalization`: the steps are then those of one run over the earlier inputs and these.
     """
     batch = _theta_batch(model, theta)
     raw = np.asarray(inputs, dtype=np.float64)
     runs = raw[None] if raw.ndim == 2 else raw
+    bias_current = False
     if from_state is not None:
         if initial is not None or normalization is not None:
             raise ParameterError("give either from_state or initial and normalization, not both")
         initial, normalization = from_state.x, from_state.normalization
+        bias_current = from_state.bias_current
     n_runs, n_steps = runs.shape[:2]
     start = np.broadcast_to(
         model.initial_x if initial is None else initial, (n_runs, len(model.slots))
     )
-    if reset_values is None:
-        reset_values = np.full((n_steps, len(model.slots)), np.nan)
-        reset_mask = np.zeros(n_steps, dtype=bool)
-    elif reset_mask is None:
-        reset_mask = ~np.all(np.isnan(reset_values), axis=-1)
-    resets = np.broadcast_to(reset_values, (n_runs, n_steps, len(model.slots)))
-    mask = np.broadcast_to(reset_mask, (n_runs, n_steps))
     norm = resolve_normalization(model, runs, normalization)
     if from_state is None:
         perceived = perceive(model, runs, norm)
     else:
         perceived = from_state.perceive(model, runs)
-    values = kernels.run(model, batch, perceived, start, resets, mask)
+    if reset_values is None:
+        values = kernels.free_run(model, batch, perceived, start, bias_current=bias_current)
+    else:
+        if reset_mask is None:
+            reset_mask = ~np.all(np.isnan(reset_values), axis=-1)
+        resets = np.broadcast_to(reset_values, (n_runs, n_steps, len(model.slots)))
+        mask = np.broadcast_to(reset_mask, (n_runs, n_steps))
+        values = kernels.run(
+            model, batch, perceived, start, resets, mask, bias_current=bias_current
+        )
     intention_values, intentions, actions = decide(model, batch, values)
     return SimulationResult(model, values, intention_values, intentions, actions, norm)
 
