@@ -19,6 +19,9 @@ participant's seed:
    on its search scale (log10 or linear). A weight into a state with a self weight s in [0, 1)
    (a memory) has a long-run gain 1/(1 - s) (10 for s = 0.9), so its bounds are first shrunk
    towards the bound value nearest 0 by the factor (1 - s) ** gain_exponent;
+   with the ``prior`` draw, every one with a prior in the model's ``priors:`` section is
+   drawn from it instead (truncated to its bounds, not shrunk: the prior says what a
+   participant is);
 3. initial states: every measured state uniform in ``initial_range`` for each session; hidden
    states keep the model's initial value;
 4. screen: a batch of candidates runs freely over the typical sessions from these initial
@@ -61,12 +64,15 @@ from mmm_toolkit.data.sessions import (
     write_sessions,
 )
 from mmm_toolkit.errors import ContextError, DataError, ParameterError
+from mmm_toolkit.priors import ModelPriors
 from mmm_toolkit.protocol import Episode, PointKind, Protocol, RowKind, SessionPlan, expand_session
 from mmm_toolkit.simulate import ModelState, SimulationResult, participant_maxima, simulate
 from mmm_toolkit.spec.model import ModelSpec
 
 EVENT_QUIT, EVENT_SKIP, EVENT_HELP = "quit", "skip", "help"
 NormalizationRule = Literal["data_maxima", "fixed"]
+#: How step 2 draws a parameter that has a prior: from it, or uniform as the others.
+ParameterDraw = Literal["prior", "uniform"]
 
 # Purposes of the random streams: default_rng([seed, purpose, ...]).
 _PARAMETERS, _SCREEN, _INITIAL, _PLAN, _EPISODE, _ANSWERS = 1, 2, 3, 4, 5, 6
@@ -273,12 +279,15 @@ class DrawRule:
     warmup_margin: float = 0.1
     batch: int = 64
     max_tries: int = 1024
+    draw: ParameterDraw = "prior"
 
     def as_dict(self) -> dict[str, Any]:
         return {
+            "draw": self.draw,
             "rule": (
                 "estimated parameters uniform within their bounds on their search scale, "
                 "weights into a state with self weight s shrunk by (1 - s) ** gain_exponent; "
+                "with draw prior, those with a prior from it, truncated to their bounds; "
                 "rejected when free runs over typical sessions leave "
                 "[-state_limit, state_limit] on more than max_outside of the state values or "
                 "a measured state has std < min_std (free runs from the initial states, "
@@ -361,7 +370,10 @@ def draw_candidates(
     """`count` full parameter vectors (count, P) by step 2 of the draw rule."""
     low, high = _draw_box(model, rule)
     free = model.from_search_scale(rng.uniform(low, high, size=(count, len(low))))
-    return model.with_estimated(free)
+    theta = model.with_estimated(free)
+    if rule.draw == "prior":
+        ModelPriors.of(model).draw(theta, rng, skip=model.decision.threshold_param)
+    return theta
 
 
 def _screen(

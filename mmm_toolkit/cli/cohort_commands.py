@@ -16,7 +16,13 @@ from mmm_toolkit.errors import ContextError, DataError, OutputError
 if TYPE_CHECKING:
     from mmm_toolkit.compile.model import CompiledModel
     from mmm_toolkit.data.sessions import Scale
-    from mmm_toolkit.participants import AnswerModel, DrawRule, Environment, SimulatedParticipant
+    from mmm_toolkit.participants import (
+        AnswerModel,
+        DrawRule,
+        Environment,
+        ParameterDraw,
+        SimulatedParticipant,
+    )
     from mmm_toolkit.protocol import Protocol
 
     # Generic only to type checkers; argparse's class cannot be subscripted at run time.
@@ -61,6 +67,12 @@ def register(subparsers: Subparsers) -> None:
         default="data_maxima",
         help="data_maxima (default): the study's rule, the maxima of each participant's data; "
         "fixed: the maxima of the typical sessions of the draw",
+    )
+    parser.add_argument(
+        "--draw",
+        choices=("prior", "uniform"),
+        help="prior (default when the model declares priors): parameters with a prior drawn "
+        "from it; uniform: every parameter uniform within its bounds",
     )
     parser.set_defaults(func=run_simulate_cohort)
 
@@ -126,7 +138,7 @@ def run_simulate_cohort(args: argparse.Namespace) -> int:
         model,
         answer_scales(loaded.spec, model),
         AnswerModel(args.answer_sd),
-        DrawRule(),
+        DrawRule(draw=parameter_draw(args.draw, model)),
     )
     started = time.perf_counter()
     participants = [cohort.simulate(n) for n in range(1, args.participants + 1)]
@@ -134,6 +146,16 @@ def run_simulate_cohort(args: argparse.Namespace) -> int:
     _write_cohort(cohort, participants, seconds)
     _print_summary(args.output, participants, seconds)
     return 0
+
+
+def parameter_draw(choice: str | None, model: CompiledModel) -> ParameterDraw:
+    """The draw of step 2: the choice, else `prior` when the model declares priors."""
+    from mmm_toolkit.priors import ModelPriors
+
+    has_priors = len(ModelPriors.of(model)) > 0
+    if choice == "prior" and not has_priors:
+        print(f"note: model '{model.name}' declares no priors: every parameter is drawn uniformly")
+    return "prior" if choice != "uniform" and has_priors else "uniform"
 
 
 @dataclass(frozen=True)
@@ -163,6 +185,7 @@ class _Cohort:
             "protocol": self.protocol.name,
             "protocol_file": str(args.protocol) if args.protocol else f"{self.context} default",
             "answer_noise_sd": self.answers.noise_sd,
+            "parameter_draw": self.rule.draw,
             "tool": f"mmm-toolkit {__version__}",
         }
 

@@ -59,6 +59,13 @@ def register(subparsers: Subparsers) -> None:
     parser.add_argument("--split", choices=("authors", "chronological"), default="authors")
     parser.add_argument("--workers", type=_positive, metavar="N", help="local worker processes")
     parser.add_argument("--scheduler", metavar="ADDR", help="a Dask scheduler address")
+    parser.add_argument(
+        "--prior-penalty",
+        action="store_true",
+        default=None,
+        help="add the model's parameter priors to the cost (MAP); default: the model file's "
+        "identification.prior_penalty",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.add_argument("-o", "--output", required=True, type=Path, metavar="DIR")
     parser.set_defaults(func=run_fit)
@@ -79,6 +86,7 @@ def run_fit(args: argparse.Namespace) -> int:
         seed=args.seed,
         optimizer=args.optimizer,
         split=args.split,
+        prior_penalty=args.prior_penalty,
     )
 
     def say(text: str) -> None:

@@ -48,6 +48,7 @@ class FitOptions:
     optimizer: Optimizer = "lm"
     split: SplitMethod = "authors"
     normalization: Mapping[str, float] | None = None
+    prior_penalty: bool | None = None  # the priors as a MAP penalty; None: the model file's
 
 
 @dataclass
@@ -135,6 +136,8 @@ def fit_participant(
         raise SpecError(list(report.problems))
     spec = report.spec
     settings = spec.identification
+    if options.prior_penalty is not None:
+        settings = settings.model_copy(update={"prior_penalty": options.prior_penalty})
     seed = settings.seed if options.seed is None else options.seed
     table = read_tidy(data_paths)
     model = compile_model(spec, None, tuple(variants))

@@ -46,6 +46,7 @@ def cost_spec(settings: Identification) -> CostSpec:
         step_weights=weights,
         variable_weights=dict(settings.variable_weights),
         free_run=settings.cost == "free_run",
+        prior_penalty=settings.prior_penalty,
     )
 
 
@@ -88,9 +89,17 @@ class ModelFit:
         theta: FloatArray = self.final.free.theta(self.results.z[self.results.best()])[0]
         return theta
 
+    def objective(self, part: str) -> dict[str, float]:
+        """The fitted objective on the part: the weighted SSE, the prior penalty, their sum."""
+        theta = self.theta()
+        data = float(self.residuals.data_sse(theta, part)[0])
+        total = float(self.residuals.sse(theta, part)[0])
+        return {"sse": data, "prior_penalty": total - data, "with_penalty": total}
+
     def mse(self, part: str) -> float:
         size = self.residuals.size(part)
-        return float(self.residuals.sse(self.theta(), part)[0]) / size if size else float("nan")
+        sse = float(self.residuals.data_sse(self.theta(), part)[0])
+        return sse / size if size else float("nan")
 
 
 def fit_spec(

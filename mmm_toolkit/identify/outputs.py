@@ -26,7 +26,7 @@ FIT_FILE, MODEL_FILE, PARAMETERS_FILE = "fit.json", "model.yaml", "parameters.ya
 def per_variable_mse(fit: ModelFit, part: str) -> dict[str, float | None]:
     """Mean squared error of each measured variable over the part's entries."""
     entries = fit.residuals.entries(part)
-    residuals = fit.residuals(fit.theta()[None, :], part)[0] if len(entries) else np.zeros(0)
+    residuals = fit.residuals.data(fit.theta()[None, :], part)[0] if len(entries) else np.zeros(0)
     result: dict[str, float | None] = {}
     for slot in fit.model.measured_slots:
         mine = entries.measured_slot == slot
@@ -103,6 +103,8 @@ def fit_document(outcome: FitOutcome) -> dict[str, Any]:
                 "test_mse": outcome.first.mse("test"),
             },
             "per_variable": _per_variable(final),
+            "prior_penalty": final.residuals.cost.prior_penalty,
+            "objective_train": final.objective("train"),
         },
         "parameters": parameters,
         "parameters_in_input_model": outcome.values_in_input_model(theta),

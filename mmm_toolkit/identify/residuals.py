@@ -7,6 +7,10 @@ n-step cost windows of n steps weighted per step; the free-run cost one window p
 from its first point. Each (window, step, measured variable) with an answer is one *entry*
 of the residual vector, sqrt(weight) * (predicted - measured), so the weighted sum of
 squared errors is the sum of squared residuals.
+
+With the prior penalty (``CostSpec.prior_penalty``), the rows of the parameters' priors
+(:class:`mmm_toolkit.priors.ModelPriors`) follow the data rows of every part: the optimizers
+and the Jacobian see the MAP objective; :meth:`Residuals.data` and the MSEs stay data only.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from mmm_toolkit.compile import kernels, sensitivities
 from mmm_toolkit.compile.model import BoolArray, CompiledModel, FloatArray, IntArray
 from mmm_toolkit.errors import DataError, ParameterError
 from mmm_toolkit.identify.dataset import Dataset
+from mmm_toolkit.priors import ModelPriors
 from mmm_toolkit.simulate import gathered_residuals, sum_of_squares
 
 #: How `jacobian` differentiates: finite differences over E + 1 parameter sets per point, or
@@ -40,6 +45,8 @@ class CostSpec:
     free_run: bool = False
     #: measured slot -> the slot whose prediction is compared with it (default: itself)
     predicted: Mapping[int, int] = field(default_factory=dict)
+    #: add the rows of the parameters' priors (a MAP penalty) to the residuals
+    prior_penalty: bool = False
 
     def weights(self) -> FloatArray:
         if self.step_weights is None:
@@ -189,6 +196,8 @@ class Residuals:
         for name, point_mask in (parts or {}).items():
             selections[name] = entries.select(point_mask[entries.point])
         self.parts = {name: _restricted(windows, e) for name, e in selections.items()}
+        priors = ModelPriors.of(dataset.model) if cost.prior_penalty else None
+        self.penalty = priors if priors is not None and priors.n_rows else None
 
     @property
     def model(self) -> CompiledModel:
@@ -232,19 +241,31 @@ class Residuals:
             w.reset_mask,
         )  # fmt: skip
 
-    def __call__(self, theta: FloatArray, part: str = "all") -> FloatArray:
+    def data(self, theta: FloatArray, part: str = "all") -> FloatArray:
+        """The data rows (B, size(part)), one per entry."""
         e = self.entries(part)
         values = self.predictions(theta, part)
         return gathered_residuals(values, e.window, e.step, e.slot, e.target, e.sqrt_weight)
 
+    def __call__(self, theta: FloatArray, part: str = "all") -> FloatArray:
+        """The objective's rows: the data rows, then the prior penalty's (if any)."""
+        rows = self.data(theta, part)
+        if self.penalty is None:
+            return rows
+        return np.concatenate([rows, self.penalty.rows(self._batch(theta))], axis=1)
+
     def sse(self, theta: FloatArray, part: str = "all") -> FloatArray:
-        """The weighted sum of squared errors per parameter set (B,)."""
+        """The objective per parameter set (B,): weighted SSE, plus the penalty if any."""
         return sum_of_squares(self(theta, part))
+
+    def data_sse(self, theta: FloatArray, part: str = "all") -> FloatArray:
+        """The weighted sum of squared errors per parameter set (B,), without the penalty."""
+        return sum_of_squares(self.data(theta, part))
 
     def per_variable_sse(self, theta: FloatArray, part: str = "all") -> dict[str, float]:
         """Of one parameter set: the sum of squared residuals per measured variable."""
         entries = self.entries(part)
-        residuals = self(np.atleast_2d(theta)[:1], part)[0]
+        residuals = self.data(np.atleast_2d(theta)[:1], part)[0]
         return {
             self.model.slots[int(slot)]: float(
                 np.sum(residuals[entries.measured_slot == slot] ** 2)
@@ -333,18 +354,26 @@ def jacobian(
     residuals: Residuals, free: FreeParameters, z: FloatArray, part: str = "all"
 ) -> tuple[FloatArray, FloatArray]:
     """Residuals (N, m) and their Jacobian (N, m, E) on the search scale at N points (N, E),
-    in one kernel call, by the residuals' `jacobian_method`.
+    in one kernel call, by the residuals' `jacobian_method`; the penalty rows (exact) last.
     """
     if residuals.jacobian_method == "sensitivities":
-        return sensitivity_jacobian(residuals, free, z, part)
-    return finite_difference_jacobian(residuals, free, z, part)
+        rows, jac = sensitivity_jacobian(residuals, free, z, part)
+    else:
+        rows, jac = finite_difference_jacobian(residuals, free, z, part)
+    if residuals.penalty is None:
+        return rows, jac
+    z = np.atleast_2d(np.asarray(z, dtype=np.float64))
+    extra, extra_jac = residuals.penalty.rows_and_jacobian(
+        free.theta(z), free.index, free.natural_slope(z)
+    )
+    return np.concatenate([rows, extra], axis=1), np.concatenate([jac, extra_jac], axis=1)
 
 
 def sensitivity_jacobian(
     residuals: Residuals, free: FreeParameters, z: FloatArray, part: str = "all"
 ) -> tuple[FloatArray, FloatArray]:
-    """As :func:`jacobian`, from forward sensitivities: exact where no piece of a scheduled
-    weight changes (a breakpoint is crossed only on a set of measure zero).
+    """As :func:`jacobian` for the data rows, from forward sensitivities: exact where no piece
+    of a scheduled weight changes (a breakpoint is crossed only on a set of measure zero).
     """
     z = np.atleast_2d(np.asarray(z, dtype=np.float64))
     e = residuals.entries(part)
@@ -358,13 +387,15 @@ def sensitivity_jacobian(
 def finite_difference_jacobian(
     residuals: Residuals, free: FreeParameters, z: FloatArray, part: str = "all"
 ) -> tuple[FloatArray, FloatArray]:
-    """As :func:`jacobian`, by forward differences over E + 1 parameter sets per point."""
+    """As :func:`jacobian` for the data rows, by forward differences over E + 1 parameter sets
+    per point."""
     z = np.atleast_2d(np.asarray(z, dtype=np.float64))
     n, e = z.shape
     steps = finite_difference_steps(free, z)
     sets = np.repeat(z[:, None, :], e + 1, axis=1)
     sets[:, 1:, :] += steps[:, :, None] * np.eye(e)[None, :, :]
-    values = residuals(free.theta(sets.reshape(n * (e + 1), e)), part).reshape(n, e + 1, -1)
+    values = residuals.data(free.theta(sets.reshape(n * (e + 1), e)), part)
+    values = values.reshape(n, e + 1, -1)
     base = values[:, 0, :]
     jac = (values[:, 1:, :] - base[:, None, :]) / steps[:, :, None]
     return base, np.swapaxes(jac, 1, 2)

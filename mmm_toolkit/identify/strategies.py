@@ -122,7 +122,9 @@ def perception_cost(model: CompiledModel, cost: CostSpec) -> CostSpec:
             "conventional"
         )
     weights = {model.slots[s]: (1.0 if s in targets else 0.0) for s in model.measured_slots}
-    return CostSpec(horizon=1, variable_weights=weights, predicted=targets)
+    return CostSpec(
+        horizon=1, variable_weights=weights, predicted=targets, prior_penalty=cost.prior_penalty
+    )
 
 
 def run_strategy(

@@ -13,6 +13,8 @@ from typing import Annotated, Any, Literal, get_args
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, Tag
 
+from mmm_toolkit.spec.priors import PRIORS_DESCRIPTION, Prior
+
 FORMAT_VERSION = 1
 
 
@@ -737,6 +739,11 @@ class Identification(StrictModel):
     simplify_starts: int = Field(
         20, ge=0, description="Random starts beside the warm start in each simplification refit."
     )
+    prior_penalty: bool = Field(
+        False,
+        description="Add the parameters' priors to the cost as a MAP penalty (off: the "
+        "authors' least squares).",
+    )
 
 
 # --- variants ------------------------------------------------------------------------------
@@ -760,6 +767,7 @@ class Sections(StrictModel):
     identification: Identification = Field(
         default_factory=Identification, description=_IDENTIFICATION
     )
+    priors: dict[str, Prior] = Field(default_factory=dict, description=PRIORS_DESCRIPTION)
 
 
 class Overlay(Sections):
@@ -834,4 +842,5 @@ OVERLAY_COLLECTIONS: dict[tuple[str, ...], str] = {
     ("decision", "actions"): "action",
     ("control", "candidates"): "control candidate",
     ("control", "objective", "terms"): "objective term",
+    ("priors",): "prior",
 }

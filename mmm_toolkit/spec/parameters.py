@@ -6,11 +6,13 @@ The table reads the resolved form (mmm_toolkit.spec.resolved), where ids are for
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import StrEnum
 
 from mmm_toolkit.spec.loader import NodePath
 from mmm_toolkit.spec.model import ModelSpec, Scale
+from mmm_toolkit.spec.priors import Prior, prior_of
 from mmm_toolkit.spec.resolved import ResolvedModel, ResolvedParameter, Role, resolve
 
 # Kept importable from here (identification reads them with the table); defined beside ids.
@@ -36,6 +38,7 @@ class ParameterInfo:
     scale: Scale
     estimate: bool
     path: NodePath
+    prior: Prior | None = None  # from the model's priors section (estimated ones only)
 
     @property
     def is_threshold(self) -> bool:
@@ -43,7 +46,7 @@ class ParameterInfo:
         return self.group is Group.DECISION and self.path[-1:] == ("threshold",)
 
     def as_dict(self) -> dict[str, object]:
-        return {
+        result: dict[str, object] = {
             "id": self.id,
             "group": self.group.value,
             "lower": self.lower,
@@ -52,6 +55,9 @@ class ParameterInfo:
             "scale": self.scale.value,
             "estimate": self.estimate,
         }
+        if self.prior is not None:
+            result["prior"] = {"type": self.prior.type.value, "parameters": self.prior.parameters}
+        return result
 
 
 def default_initial(lower: float, upper: float, scale: Scale) -> float:
@@ -78,7 +84,7 @@ GROUP_OF_ROLE: dict[Role, Group] = {
 }
 
 
-def _info(parameter: ResolvedParameter) -> ParameterInfo:
+def _info(parameter: ResolvedParameter, priors: Mapping[str, Prior]) -> ParameterInfo:
     pid, group, spec = parameter.id, GROUP_OF_ROLE[parameter.key.role], parameter.value
     path = parameter.path
     bounds = spec.bounds or parameter.default_bounds
@@ -90,12 +96,14 @@ def _info(parameter: ResolvedParameter) -> ParameterInfo:
     initial = spec.initial
     if initial is None:
         initial = default_initial(lower, upper, spec.scale) if bounds else 0.0
-    return ParameterInfo(pid, group, initial, lower, upper, spec.scale, True, path)
+    found = prior_of(pid, parameter.key.element, priors)
+    prior = found[1] if found else None
+    return ParameterInfo(pid, group, initial, lower, upper, spec.scale, True, path, prior)
 
 
 def resolved_table(resolved: ResolvedModel) -> list[ParameterInfo]:
     """The table of a resolved model, in the order of ResolvedModel.parameters()."""
-    return [_info(p) for p in resolved.parameters()]
+    return [_info(p, resolved.priors) for p in resolved.parameters()]
 
 
 def parameter_table(spec: ModelSpec) -> list[ParameterInfo]:

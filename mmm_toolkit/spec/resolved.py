@@ -32,6 +32,7 @@ from mmm_toolkit.spec.model import (
     ParameterBase,
     Schedule,
 )
+from mmm_toolkit.spec.priors import Prior
 from mmm_toolkit.spec.variants import LINK, split_link
 
 
@@ -145,6 +146,7 @@ class ResolvedModel:
     self_weights: Mapping[str, ResolvedParameter]
     linkages: tuple[ResolvedLinkage, ...]
     intentions: tuple[ResolvedIntention, ...]
+    priors: Mapping[str, Prior]
 
     def parameters(self) -> list[ResolvedParameter]:
         """Every parameter in the table's order: perception, cognition, decision."""
@@ -268,4 +270,5 @@ def resolve(spec: ModelSpec) -> ResolvedModel:
             for k, linkage in cognition.linkages.items()
         ),
         intentions=tuple(_intention(i, spec) for i in spec.decision.intentions),
+        priors=spec.priors,
     )

@@ -98,5 +98,5 @@ def _checked(
     merged = validate_schema(target)
     problems.extend(merged.problems)
     if merged.spec is not None:
-        problems.extend(run_checks(merged.spec, target, merged.invalid_ids))
+        problems.extend(run_checks(merged.spec, target, merged.invalid_ids, with_variants=True))
     return merged.spec, problems

@@ -8,13 +8,15 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from itertools import pairwise
 
 import networkx as nx
+import numpy as np
 
 from mmm_toolkit.errors import Problem, Severity, suggestion
 from mmm_toolkit.graph import STATIC_KINDS, build_diagram
+from mmm_toolkit.priors import ParameterPrior
 from mmm_toolkit.spec.loader import Document, NodePath
 from mmm_toolkit.spec.model import (
     NAME_PATTERN,
@@ -29,8 +31,18 @@ from mmm_toolkit.spec.model import (
     Schedule,
     VariableType,
 )
-from mmm_toolkit.spec.parameters import parameter_table
-from mmm_toolkit.spec.resolved import kind_of, piece_labels
+from mmm_toolkit.spec.parameters import ParameterInfo, parameter_table
+from mmm_toolkit.spec.priors import (
+    FAMILY_OF_TYPE,
+    LOG,
+    SCALE_OF_TYPE,
+    UNIFORM,
+    Prior,
+    is_pattern,
+    matches,
+    prior_of,
+)
+from mmm_toolkit.spec.resolved import kind_of, piece_labels, resolve
 from mmm_toolkit.spec.variants import LINK, split_link
 
 _NAME = re.compile(f"^{NAME_PATTERN}$")
@@ -56,6 +68,7 @@ class Context:
     document: Document
     graph: nx.DiGraph
     invalid_ids: set[str]
+    with_variants: bool = False  # the spec is the base with variants applied
 
     def problem(
         self,
@@ -816,6 +829,114 @@ def check_reasoning_fields(ctx: Context) -> Iterator[Problem]:
             )
 
 
+def check_priors(ctx: Context) -> Iterator[Problem]:
+    """Prior keys that name parameters, valid distribution parameters, support in bounds."""
+    resolved = resolve(ctx.spec)
+    table = parameter_table(ctx.spec)
+    elements = [p.key.element for p in resolved.parameters()]
+    priors = ctx.spec.priors
+    for key, prior in priors.items():
+        path: NodePath = ("priors", key)
+        covered = [
+            (info, element)
+            for info, element in zip(table, elements, strict=True)
+            if matches(key, info.id, element)
+        ]
+        if not covered:
+            yield from _no_parameter(ctx, key, table, path)
+            continue
+        spread = _bad_spread(prior)
+        if spread:
+            yield ctx.problem("prior", path, f"the prior '{key}' {spread[0]}", spread[1])
+            continue
+        taken = [
+            info
+            for info, element in covered
+            if info.estimate and (prior_of(info.id, element, priors) or ("",))[0] == key
+        ]
+        if not taken and not is_pattern(key):
+            yield ctx.problem(
+                "prior",
+                path,
+                f"'{key}' names only fixed parameters, so its prior is never used",
+                "remove the prior, or estimate the parameter",
+                Severity.WARNING,
+            )
+        for info in taken:
+            yield from _prior_support(ctx, key, prior, info, path)
+
+
+def _no_parameter(
+    ctx: Context, key: str, table: list[ParameterInfo], path: NodePath
+) -> Iterator[Problem]:
+    # A variant may remove or reshape parameters that the base model's priors name.
+    if ctx.with_variants:
+        return
+    if is_pattern(key):
+        yield ctx.problem(
+            "prior",
+            path,
+            f"the prior pattern '{key}' matches no parameter",
+            "correct the pattern (`*` stands for any text; see `mmm params`)",
+            Severity.WARNING,
+        )
+        return
+    yield ctx.problem(
+        "unknown-prior",
+        path,
+        f"the prior '{key}' names no parameter of the model"
+        + suggestion(key, [info.id for info in table]),
+        "key priors by a parameter id as `mmm params` lists them, a linkage or reasoning "
+        "term's key, or a pattern with `*`",
+    )
+
+
+def _bad_spread(prior: Prior) -> tuple[str, str] | None:
+    """What is wrong with the prior's two parameters, and the fix; None when they are fine."""
+    first, second = prior.parameters
+    if FAMILY_OF_TYPE[prior.type] == UNIFORM:
+        if first < second:
+            return None
+        return f"is {prior.type.value} on an empty interval [{first}, {second}]", (
+            "give parameters [low, high] with low < high"
+        )
+    if second > 0:
+        return None
+    return f"has a {prior.type.value} spread {second} that is not positive", (
+        "give parameters [location, spread] with spread > 0"
+    )
+
+
+def _prior_support(
+    ctx: Context, key: str, prior: Prior, info: ParameterInfo, path: NodePath
+) -> Iterator[Problem]:
+    bounds = f"[{info.lower}, {info.upper}]"
+    if SCALE_OF_TYPE[prior.type] == LOG and info.lower < 0:
+        yield ctx.problem(
+            "prior",
+            path,
+            f"the prior of '{info.id}' is {prior.type.value}, a distribution of positive "
+            f"values, but the bounds are {bounds}",
+            "use a normal or laplace prior, or positive bounds",
+        )
+        return
+    distribution = ParameterPrior.of(replace(info, prior=prior))
+    assert distribution is not None
+    low, high = distribution.to_y(np.array([info.lower, info.upper])).tolist()
+    first, second = prior.parameters
+    uniform = FAMILY_OF_TYPE[prior.type] == UNIFORM
+    outside = (second <= low or first >= high) if uniform else not low <= first <= high
+    if outside:
+        what = f"[{first}, {second}]" if uniform else f"location {first}"
+        scale = {LOG: " (of ln x)"}.get(SCALE_OF_TYPE[prior.type], "")
+        yield ctx.problem(
+            "prior-outside-bounds",
+            path,
+            f"the prior of '{info.id}' has its {what}{scale} outside the bounds {bounds}",
+            f"move the prior inside [{low:g}, {high:g}] on its scale, or widen the bounds",
+        )
+
+
 CHECKS: tuple[Check, ...] = (
     check_duplicate_keys,
     check_link_spelling,
@@ -834,10 +955,13 @@ CHECKS: tuple[Check, ...] = (
     check_parameters,
     check_decision,
     check_control,
+    check_priors,
     check_unused,
 )
 
 
-def run_checks(spec: ModelSpec, document: Document, invalid_ids: set[str]) -> list[Problem]:
-    ctx = Context(spec, document, build_diagram(spec), invalid_ids)
+def run_checks(
+    spec: ModelSpec, document: Document, invalid_ids: set[str], with_variants: bool = False
+) -> list[Problem]:
+    ctx = Context(spec, document, build_diagram(spec), invalid_ids, with_variants)
     return [problem for check in CHECKS for problem in check(ctx)]
