@@ -1,9 +1,10 @@
 """The controller against the rule-based robot on simulated participants (run on demand).
 
-    python benchmarks/eval_control.py [--participants 10] [--seed 42] [--horizons 1,3] [--json]
+    python benchmarks/eval_control.py [--participants 10] [--seed 42] [--horizons 1,3]
+        [--draw prior|uniform] [--json]
 
 A cohort of the shipped model (variants simplified + bias_bored) is drawn with
-`mmm simulate-cohort`; each participant then plays session 3 (35 minutes, the model's
+`mmm simulate-cohort` (`--draw`: from the model's priors, the default, or uniform); each participant then plays session 3 (35 minutes, the model's
 control section) once per controller with `mmm control`, the controller using the TRUE model
 (an oracle fit.json from the participant's truth.yaml). Per participant and controller: the
 mean true cost J over the session's data points, whether the participant quit, the mean true
@@ -54,10 +55,13 @@ def _session(folder: Path, fitted: Path, out: Path, *options: str) -> dict[str, 
     }
 
 
-def evaluate(participants: int, seed: int, horizons: list[int], work: Path) -> dict[str, Any]:
+def evaluate(
+    participants: int, seed: int, horizons: list[int], work: Path, draw: str = "prior"
+) -> dict[str, Any]:
     cohort = work / "cohort"
     variants = [a for v in VARIANTS for a in ("--variant", v)]
     arguments = ["simulate-cohort", str(MODEL), *variants, "--participants", str(participants)]
+    arguments += ["--draw", draw]
     assert _quiet([*arguments, "--seed", str(seed), "-o", str(cohort)]) == 0
     model = load_model(MODEL, VARIANTS).compile()
     rows = []
@@ -76,7 +80,13 @@ def evaluate(participants: int, seed: int, horizons: list[int], work: Path) -> d
             result = _session(folder, fitted, work / name / folder.name, *options)
             row |= {f"{name}_{key}": value for key, value in result.items()}
         rows.append(row)
-    return {"seed": seed, "participants": participants, "horizons": horizons, "rows": rows}
+    return {
+        "seed": seed,
+        "participants": participants,
+        "horizons": horizons,
+        "draw": draw,
+        "rows": rows,
+    }
 
 
 def summary(result: dict[str, Any]) -> dict[str, Any]:
@@ -93,8 +103,10 @@ def summary(result: dict[str, Any]) -> dict[str, Any]:
             "median_J_reduction": float(np.median(lower)),
             "quits": int(frame[f"{name}_quit"].sum()),
             "better_bored": int((frame[f"{name}_bored"] < frame["rule_bored"]).sum()),
+            "mean_bored": float(frame[f"{name}_bored"].mean()),
         }
     out["rule_mean_J"] = float(frame["rule_J"].mean())
+    out["rule_mean_bored"] = float(frame["rule_bored"].mean())
     return out
 
 
@@ -103,11 +115,12 @@ def main_() -> None:
     parser.add_argument("--participants", type=int, default=10)
     parser.add_argument("--seed", type=int, default=42)
     parser.add_argument("--horizons", default="1,3")
+    parser.add_argument("--draw", choices=("prior", "uniform"), default="prior")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     horizons = [int(h) for h in args.horizons.split(",")]
     with tempfile.TemporaryDirectory() as work:
-        result = evaluate(args.participants, args.seed, horizons, Path(work))
+        result = evaluate(args.participants, args.seed, horizons, Path(work), args.draw)
     result["summary"] = summary(result)
     if args.json:
         print(json.dumps(result, indent=1))

@@ -289,6 +289,37 @@ identification:
   iterations: 120
   horizon: 1
 
+# Priors of the simulated participants (mmm simulate-cohort) and of an optional MAP fit
+# (identification.prior_penalty). Signs follow the theory of the paper (sections 2-3): a game
+# that feels too easy bores, one that feels too difficult frustrates; boredom and frustration
+# make a person want to quit; rewards please. belief.game_difficulty is +1 when too difficult
+# and -1 when too easy, so its [neg] piece acts when the game feels too easy. Goals and
+# emotions keep 0.9 of their value per iteration (a long-run gain of 10), so magnitudes are a
+# tenth of the authors' bounds [-0.5, 0.5].
+priors:
+  bias.game_difficulty <- emotion.frustrated: {type: normal, parameters: [0.3, 0.15]}
+  goal.quit_game <- emotion.frustrated: {type: normal, parameters: [0.04, 0.02]}
+  goal.quit_game <- emotion.bored: {type: normal, parameters: [0.05, 0.02]}
+  goal.quit_game <- belief.game_difficulty [neg]: {type: normal, parameters: [-0.02, 0.02]}
+  goal.quit_game <- belief.game_difficulty [pos]: {type: normal, parameters: [0.02, 0.02]}
+  goal.quit_game <- constant.chess_preference: {type: normal, parameters: [-0.03, 0.02]}
+  goal.change_game_difficulty <- emotion.frustrated: {type: normal, parameters: [-0.05, 0.02]}
+  goal.change_game_difficulty <- emotion.bored: {type: normal, parameters: [0.05, 0.02]}
+  goal.change_game_difficulty <- belief.game_difficulty: {type: normal, parameters: [-0.04, 0.02]}
+  goal.get_help <- emotion.frustrated: {type: normal, parameters: [0.04, 0.02]}
+  goal.get_help <- belief.game_difficulty: {type: normal, parameters: [0.03, 0.02]}
+  goal.skip_puzzle <- emotion.frustrated: {type: normal, parameters: [0.04, 0.02]}
+  goal.skip_puzzle <- belief.game_difficulty [neg]: {type: normal, parameters: [-0.01, 0.02]}
+  goal.skip_puzzle <- belief.game_difficulty [pos]: {type: normal, parameters: [0.04, 0.02]}
+  emotion.frustrated <- constant.self_confident: {type: normal, parameters: [-0.02, 0.02]}
+  emotion.frustrated <- belief.game_difficulty [neg]: {type: normal, parameters: [0.04, 0.02]}
+  emotion.frustrated <- belief.game_difficulty [pos]: {type: normal, parameters: [0.1, 0.03]}
+  emotion.frustrated <- belief.nao_offering_rewards: {type: normal, parameters: [-0.02, 0.02]}
+  emotion.bored <- belief.nao_offering_rewards: {type: normal, parameters: [-0.02, 0.02]}
+  emotion.bored <- constant.focused: {type: normal, parameters: [-0.02, 0.02]}
+  emotion.bored <- belief.game_difficulty [neg]: {type: normal, parameters: [-0.1, 0.03]}
+  emotion.bored <- belief.game_difficulty [pos]: {type: normal, parameters: [-0.03, 0.02]}
+
 variants:
   simplified:
     description: The model of session 3, without the goals get_help and change_game_difficulty.
@@ -299,6 +330,9 @@ variants:
       cognition:
         linkages:
           bias.game_difficulty <- emotion.bored: estimate
+      # A bored person finds the puzzles easier than they are.
+      priors:
+        bias.game_difficulty <- emotion.bored: {type: normal, parameters: [-0.3, 0.15]}
   no_scheduled_weights:
     description: One scalar weight per linkage, except bored <- belief.game_difficulty.
     replace:

@@ -54,6 +54,8 @@ def test_every_file_is_written(cohort: Path) -> None:
     assert document["variants"] == []
     assert document["tool"] == f"mmm-toolkit {__version__}"
     assert document["draw_rule"]["gain_exponent"] == 0.7
+    # The shipped model declares priors, so they are the default draw.
+    assert document["parameter_draw"] == document["draw_rule"]["draw"] == "prior"
     assert "rule" in document["draw_rule"]
     assert len({p["seed"] for p in document["participants"]}) == 10
 
@@ -125,6 +127,16 @@ def test_same_seed_same_files_other_seed_other(tmp_path: Path) -> None:
     assert (first / "sim001" / "sessions.csv").read_bytes() != (
         other / "sim001" / "sessions.csv"
     ).read_bytes()
+
+
+def test_the_uniform_draw_is_recorded_and_ignores_the_priors(tmp_path: Path) -> None:
+    assert _run(tmp_path / "u", "--draw", "uniform", participants=1) == 0
+    assert _run(tmp_path / "p", "--draw", "prior", participants=1) == 0
+    uniform, prior = (_yaml(tmp_path / d / "sim001" / "truth.yaml") for d in ("u", "p"))
+    assert uniform["parameter_draw"] == "uniform" and prior["parameter_draw"] == "prior"
+    key = "emotion.bored <- belief.game_difficulty [neg]"
+    assert uniform["parameters"][key] != prior["parameters"][key]
+    assert prior["parameters"][key] < 0  # normal(-0.1, 0.03): bored when it feels too easy
 
 
 def test_variants_and_a_protocol_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

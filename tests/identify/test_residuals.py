@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import replace
 from pathlib import Path
@@ -280,3 +281,69 @@ def test_sensitivity_jacobian_matches_central_differences(toy: Any, cost: CostSp
             h[i] = 1e-6
             numeric = (fd(free.theta(z[n] + h)) - fd(free.theta(z[n] - h)))[0] / 2e-6
             assert jac[n, :, i] == pytest.approx(numeric, abs=1e-6)
+
+
+TOY_PRIORS = """\
+priors:
+  "rpk.u <- input.u : slope": {type: logNormal, parameters: [0, 0.5]}
+  goal.g <- belief.u: {type: normal, parameters: [0.2, 0.1]}
+  goal.g <- belief.h: {type: laplace, parameters: [-0.1, 0.2]}
+  "* : threshold": {type: uniform, parameters: [0, 1]}
+"""
+
+
+@pytest.fixture
+def toy_with_priors(tmp_path: Path) -> Any:
+    path = tmp_path / "toy.yaml"
+    path.write_text(TOY + TOY_PRIORS)
+    loaded = load_model(path)
+    model = loaded.compile()
+    return model, build_dataset(model, loaded.spec, _toy_table())
+
+
+def test_prior_penalty_rows_by_hand(toy_with_priors: Any) -> None:
+    model, data = toy_with_priors
+    theta = model.parameter_vector(
+        {
+            "rpk.u <- input.u : slope": 1.5,
+            "goal.g <- belief.u": 0.4,
+            "goal.g <- belief.h": -0.3,
+            "intention.g : threshold": 0.5,
+        }
+    )
+    plain = Residuals(data, CostSpec())
+    penalized = Residuals(data, CostSpec(prior_penalty=True))
+    # logNormal: (ln x - mu) / sigma; normal: (x - mu) / sigma; Laplace: d^2 * 2 / (b *
+    # sqrt(d^2 + (b / 10)^2)) squared; the uniform adds no row.
+    d, b = -0.3 - (-0.1), 0.2
+    rows = [math.log(1.5) / 0.5, (0.4 - 0.2) / 0.1]
+    laplace_square = 2 * d * d / (b * math.sqrt(d * d + (b / 10) ** 2))
+    assert penalized(theta)[0, -3:-1].tolist() == pytest.approx(rows, abs=1e-12)
+    assert penalized(theta)[0, -1] ** 2 == pytest.approx(laplace_square, rel=1e-12)
+    assert penalized(theta).shape[1] == plain(theta).shape[1] + 3
+    assert penalized.data_sse(theta)[0] == pytest.approx(plain.sse(theta)[0], abs=1e-15)
+    expected = plain.sse(theta)[0] + sum(r * r for r in rows) + laplace_square
+    assert penalized.sse(theta)[0] == pytest.approx(expected, rel=1e-12)
+    # Far from its location a Laplace row squared is 2 |d| / b (the density's -2 log).
+    far = theta.copy()
+    far[model.parameter_ids.index("goal.g <- belief.h")] = 0.9
+    assert penalized(far)[0, -1] ** 2 == pytest.approx(2 * 1.0 / b, rel=2e-3)
+
+
+@pytest.mark.parametrize("method", ["sensitivities", "finite_differences"])
+def test_prior_penalty_jacobian_against_central_differences(
+    toy_with_priors: Any, method: Any
+) -> None:
+    model, data = toy_with_priors
+    residuals = Residuals(data, CostSpec(prior_penalty=True), jacobian_method=method)
+    free = FreeParameters.of(model, [p for p in model.estimated_ids if "threshold" not in p])
+    z = np.array([[1.2, 0.3, -0.6], [0.4, -0.2, -0.1]])  # the second at the Laplace's location
+    base, jac = jacobian(residuals, free, z)
+    assert jac.shape == (2, residuals.size() + 3, 3)
+    for n in range(2):
+        assert base[n] == pytest.approx(residuals(free.theta(z[n]))[0])
+        for i in range(3):
+            h = np.zeros(3)
+            h[i] = 1e-6
+            numeric = (residuals(free.theta(z[n] + h)) - residuals(free.theta(z[n] - h)))[0] / 2e-6
+            assert jac[n, :, i] == pytest.approx(numeric, abs=1e-5)
