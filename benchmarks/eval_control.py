@@ -4,11 +4,12 @@
         [--draw prior|uniform] [--json]
 
 A cohort of the shipped model (variants simplified + bias_bored) is drawn with
-`mmm simulate-cohort` (`--draw`: from the model's priors, the default, or uniform); each participant then plays session 3 (35 minutes, the model's
-control section) once per controller with `mmm control`, the controller using the TRUE model
-(an oracle fit.json from the participant's truth.yaml). Per participant and controller: the
-mean true cost J over the session's data points, whether the participant quit, the mean true
-boredom. The participant's random streams are the same for every controller.
+`mmm simulate-cohort` (`--draw`: from the model's priors, the default, or uniform); each
+participant then plays session 3 (35 minutes, the model's control section) once per controller
+with `mmm control`, the controller using the TRUE model (an oracle fit.json from the
+participant's truth.yaml). Per participant and controller: the mean true cost J over the
+session's data points, whether the participant quit, the mean true boredom. The participant's
+random streams are the same for every controller.
 """
 
 from __future__ import annotations
