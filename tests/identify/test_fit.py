@@ -199,3 +199,30 @@ def test_every_strategy_reaches_the_same_fit(
     mine = dict(zip(other.first.uncertainty.ids, other.first.uncertainty.value, strict=True))
     best = dict(zip(outcome.first.uncertainty.ids, outcome.first.uncertainty.value, strict=True))
     assert mine == pytest.approx(best, abs=1e-4)
+
+
+def test_the_prior_penalty_pulls_towards_the_prior_only_when_asked(
+    toy_files: tuple[Path, Path], tmp_path: Path
+) -> None:
+    model_path, data_path = toy_files
+    with_priors = tmp_path / "toy_priors.yaml"
+    # A tight prior far from the truth (0.35): the MAP estimate must move towards it.
+    prior = "priors:\n  goal.g <- belief.u: {type: normal, parameters: [-0.2, 0.01]}\n"
+    with_priors.write_text(model_path.read_text() + prior)
+    key = "goal.g <- belief.u"
+    documents = {}
+    for name, flag in (("plain", []), ("map", ["--prior-penalty"])):
+        command = ["fit", str(with_priors), str(data_path), "--strategy", "conventional"]
+        command += ["--no-simplify", "--quiet", "-o", str(tmp_path / name), *flag]
+        assert main(command) == 0
+        documents[name] = json.loads((tmp_path / name / FIT_FILE).read_text())
+    plain, penalized = documents["plain"], documents["map"]
+    assert plain["cost"]["prior_penalty"] is False
+    assert plain["cost"]["objective_train"]["prior_penalty"] == 0
+    assert plain["parameters"][key]["value"] == pytest.approx(TRUTH[key], abs=0.05)
+    value = penalized["parameters"][key]["value"]
+    assert penalized["cost"]["prior_penalty"] is True
+    assert value < 0.0  # most of the way from 0.35 to the prior's -0.2
+    objective = penalized["cost"]["objective_train"]
+    assert objective["prior_penalty"] == pytest.approx(((value + 0.2) / 0.01) ** 2, rel=1e-6)
+    assert objective["sse"] > plain["cost"]["objective_train"]["sse"]
