@@ -22,14 +22,7 @@ import numpy as np
 from scipy import stats
 
 from mmm_toolkit.spec.parameters import ParameterInfo
-from mmm_toolkit.spec.priors import (
-    FAMILY_OF_TYPE,
-    LOG,
-    NATURAL,
-    NORMAL,
-    SCALE_OF_TYPE,
-    UNIFORM,
-)
+from mmm_toolkit.spec.priors import FORM_OF_TYPE, LOG, NATURAL, NORMAL, UNIFORM
 
 if TYPE_CHECKING:  # validation reads ParameterPrior without loading the compiler
     from mmm_toolkit.compile.model import CompiledModel, FloatArray, IntArray
@@ -43,7 +36,7 @@ class ParameterPrior:
     """One parameter's prior on its own scale y, with the bounds on that scale."""
 
     family: str  # uniform, normal, laplace
-    scale: str  # natural, log or search (see spec.priors.SCALE_OF_TYPE)
+    scale: str  # natural, log or search (see spec.priors.FORM_OF_TYPE)
     log10: bool  # the parameter is searched on log10
     first: float
     second: float
@@ -53,7 +46,7 @@ class ParameterPrior:
         prior = info.prior
         if prior is None:
             return None
-        family, scale = FAMILY_OF_TYPE[prior.type], SCALE_OF_TYPE[prior.type]
+        family, scale = FORM_OF_TYPE[prior.type]
         log10 = info.scale.value == "log10"
         return cls(family, scale, log10, *prior.parameters)
 

@@ -57,27 +57,18 @@ PRIORS_DESCRIPTION = (
 
 #: Where a distribution lives: the natural value, its logarithm, or the search scale.
 NATURAL, LOG, SEARCH = "natural", "log", "search"
-SCALE_OF_TYPE: dict[PriorType, str] = {
-    PriorType.UNIFORM: NATURAL,
-    PriorType.NORMAL: NATURAL,
-    PriorType.LAPLACE: NATURAL,
-    PriorType.LOG_NORMAL: LOG,
-    PriorType.LOG_LAPLACE: LOG,
-    PriorType.PARAMETER_SCALE_UNIFORM: SEARCH,
-    PriorType.PARAMETER_SCALE_NORMAL: SEARCH,
-    PriorType.PARAMETER_SCALE_LAPLACE: SEARCH,
-}
 #: The family of each type once on its scale.
 UNIFORM, NORMAL, LAPLACE = "uniform", "normal", "laplace"
-FAMILY_OF_TYPE: dict[PriorType, str] = {
-    PriorType.UNIFORM: UNIFORM,
-    PriorType.NORMAL: NORMAL,
-    PriorType.LAPLACE: LAPLACE,
-    PriorType.LOG_NORMAL: NORMAL,
-    PriorType.LOG_LAPLACE: LAPLACE,
-    PriorType.PARAMETER_SCALE_UNIFORM: UNIFORM,
-    PriorType.PARAMETER_SCALE_NORMAL: NORMAL,
-    PriorType.PARAMETER_SCALE_LAPLACE: LAPLACE,
+#: Each type as (family, scale).
+FORM_OF_TYPE: dict[PriorType, tuple[str, str]] = {
+    PriorType.UNIFORM: (UNIFORM, NATURAL),
+    PriorType.NORMAL: (NORMAL, NATURAL),
+    PriorType.LAPLACE: (LAPLACE, NATURAL),
+    PriorType.LOG_NORMAL: (NORMAL, LOG),
+    PriorType.LOG_LAPLACE: (LAPLACE, LOG),
+    PriorType.PARAMETER_SCALE_UNIFORM: (UNIFORM, SEARCH),
+    PriorType.PARAMETER_SCALE_NORMAL: (NORMAL, SEARCH),
+    PriorType.PARAMETER_SCALE_LAPLACE: (LAPLACE, SEARCH),
 }
 
 WILDCARD = "*"

@@ -33,14 +33,12 @@ from mmm_toolkit.spec.model import (
 )
 from mmm_toolkit.spec.parameters import ParameterInfo, parameter_table
 from mmm_toolkit.spec.priors import (
-    FAMILY_OF_TYPE,
+    FORM_OF_TYPE,
     LOG,
-    SCALE_OF_TYPE,
     UNIFORM,
     Prior,
     is_pattern,
     matches,
-    prior_of,
 )
 from mmm_toolkit.spec.resolved import kind_of, piece_labels, resolve
 from mmm_toolkit.spec.variants import LINK, split_link
@@ -849,11 +847,8 @@ def check_priors(ctx: Context) -> Iterator[Problem]:
         if spread:
             yield ctx.problem("prior", path, f"the prior '{key}' {spread[0]}", spread[1])
             continue
-        taken = [
-            info
-            for info, element in covered
-            if info.estimate and (prior_of(info.id, element, priors) or ("",))[0] == key
-        ]
+        # The estimated parameters that take this very prior (not a more specific key's).
+        taken = [info for info, _ in covered if info.prior is prior]
         if not taken and not is_pattern(key):
             yield ctx.problem(
                 "prior",
@@ -894,7 +889,7 @@ def _no_parameter(
 def _bad_spread(prior: Prior) -> tuple[str, str] | None:
     """What is wrong with the prior's two parameters, and the fix; None when they are fine."""
     first, second = prior.parameters
-    if FAMILY_OF_TYPE[prior.type] == UNIFORM:
+    if FORM_OF_TYPE[prior.type][0] == UNIFORM:
         if first < second:
             return None
         return f"is {prior.type.value} on an empty interval [{first}, {second}]", (
@@ -911,7 +906,8 @@ def _prior_support(
     ctx: Context, key: str, prior: Prior, info: ParameterInfo, path: NodePath
 ) -> Iterator[Problem]:
     bounds = f"[{info.lower}, {info.upper}]"
-    if SCALE_OF_TYPE[prior.type] == LOG and info.lower < 0:
+    family, scale_of_prior = FORM_OF_TYPE[prior.type]
+    if scale_of_prior == LOG and info.lower < 0:
         yield ctx.problem(
             "prior",
             path,
@@ -924,11 +920,11 @@ def _prior_support(
     assert distribution is not None
     low, high = distribution.to_y(np.array([info.lower, info.upper])).tolist()
     first, second = prior.parameters
-    uniform = FAMILY_OF_TYPE[prior.type] == UNIFORM
+    uniform = family == UNIFORM
     outside = (second <= low or first >= high) if uniform else not low <= first <= high
     if outside:
         what = f"[{first}, {second}]" if uniform else f"location {first}"
-        scale = {LOG: " (of ln x)"}.get(SCALE_OF_TYPE[prior.type], "")
+        scale = " (of ln x)" if scale_of_prior == LOG else ""
         yield ctx.problem(
             "prior-outside-bounds",
             path,

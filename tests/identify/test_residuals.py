@@ -227,15 +227,21 @@ def test_jacobian_against_central_differences(toy: Any) -> None:
     residuals = Residuals(data, CostSpec(horizon=2, step_weights=(0.75, 0.25)))
     free = FreeParameters.of(model, [p for p in model.estimated_ids if "threshold" not in p])
     z = np.array([[1.2, 0.3, -0.6], [2.0, -1.0, 0.9]])  # the second at the slope's bound
+    _matches_central_differences(residuals, free, z, residuals.size(), 1e-6)
+
+
+def _matches_central_differences(
+    residuals: Residuals, free: FreeParameters, z: np.ndarray, rows: int, tolerance: float
+) -> None:
     base, jac = jacobian(residuals, free, z)
-    assert jac.shape == (2, residuals.size(), 3)
-    for n in range(2):
+    assert jac.shape == (len(z), rows, z.shape[1])
+    for n in range(len(z)):
         assert base[n] == pytest.approx(residuals(free.theta(z[n]))[0])
-        for i in range(3):
-            h = np.zeros(3)
+        for i in range(z.shape[1]):
+            h = np.zeros(z.shape[1])
             h[i] = 1e-6
             numeric = (residuals(free.theta(z[n] + h)) - residuals(free.theta(z[n] - h)))[0] / 2e-6
-            assert jac[n, :, i] == pytest.approx(numeric, abs=1e-6)
+            assert jac[n, :, i] == pytest.approx(numeric, abs=tolerance)
 
 
 def test_errors_name_the_row(toy: Any) -> None:
@@ -338,12 +344,4 @@ def test_prior_penalty_jacobian_against_central_differences(
     residuals = Residuals(data, CostSpec(prior_penalty=True), jacobian_method=method)
     free = FreeParameters.of(model, [p for p in model.estimated_ids if "threshold" not in p])
     z = np.array([[1.2, 0.3, -0.6], [0.4, -0.2, -0.1]])  # the second at the Laplace's location
-    base, jac = jacobian(residuals, free, z)
-    assert jac.shape == (2, residuals.size() + 3, 3)
-    for n in range(2):
-        assert base[n] == pytest.approx(residuals(free.theta(z[n]))[0])
-        for i in range(3):
-            h = np.zeros(3)
-            h[i] = 1e-6
-            numeric = (residuals(free.theta(z[n] + h)) - residuals(free.theta(z[n] - h)))[0] / 2e-6
-            assert jac[n, :, i] == pytest.approx(numeric, abs=1e-5)
+    _matches_central_differences(residuals, free, z, residuals.size() + 3, 1e-5)
