@@ -209,7 +209,7 @@ def _register_params(subparsers: Subparsers) -> None:
     parser.set_defaults(func=_params)
 
 
-_COLUMNS = ("id", "group", "lower", "upper", "initial", "scale", "estimate")
+_COLUMNS = ("id", "group", "lower", "upper", "initial", "scale", "estimate", "prior")
 
 
 def _number(value: float) -> str:
@@ -225,7 +225,16 @@ def _row(info: ParameterInfo) -> tuple[str, ...]:
         _number(info.initial),
         info.scale.value,
         "yes" if info.estimate else "no",
+        _prior(info),
     )
+
+
+def _prior(info: ParameterInfo) -> str:
+    """`type(a, b)` of the parameter's prior, or nothing."""
+    if info.prior is None:
+        return ""
+    first, second = info.prior.parameters
+    return f"{info.prior.type.value}({_number(first)}, {_number(second)})"
 
 
 def format_table(rows: Sequence[ParameterInfo]) -> str:

@@ -69,13 +69,17 @@ def test_the_first_number_is_the_identifiable_count(
 def test_table_is_aligned(capsys: pytest.CaptureFixture[str], shipped_model: Path) -> None:
     _, out, _ = _run(capsys, str(shipped_model))
     header, *rows, _ = out.splitlines()
-    assert header.split() == ["id", "group", "lower", "upper", "initial", "scale", "estimate"]
+    assert header.split() == [
+        "id", "group", "lower", "upper", "initial", "scale", "estimate", "prior",
+    ]  # fmt: skip
     group_column = header.index("group")
     assert all(row[group_column - 2 : group_column] == "  " for row in rows)
     decay = next(
         r for r in rows if r.startswith("rpk.game_difficulty <- input.time_to_solve : decay")
     )
-    assert decay.split()[-5:] == ["0.1", "10", "1", "log10", "yes"]
+    assert decay.split()[-5:] == ["0.1", "10", "1", "log10", "yes"]  # no prior: empty
+    bored = next(r for r in rows if r.startswith("emotion.bored <- belief.game_difficulty [neg]"))
+    assert bored.split()[-4:] == ["lin", "yes", "normal(-0.1,", "0.03)"]  # from its priors
 
 
 def test_all_adds_fixed_parameters(capsys: pytest.CaptureFixture[str], shipped_model: Path) -> None:
