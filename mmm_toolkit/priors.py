@@ -82,12 +82,6 @@ class ParameterPrior:
             return stats.norm(loc=self.first, scale=self.second)
         return stats.laplace(loc=self.first, scale=self.second)
 
-    def mass(self, lower: float, upper: float) -> float:
-        """Probability of the bounds [lower, upper] (natural scale) before truncation."""
-        dist = self.distribution()
-        low, high = self.to_y(np.array([lower, upper]))
-        return float(dist.cdf(high) - dist.cdf(low))
-
     def draw(self, u: FloatArray, lower: float, upper: float) -> FloatArray:
         """Natural values for uniforms `u` in [0, 1), truncated to [lower, upper]."""
         dist = self.distribution()
@@ -134,8 +128,9 @@ class ModelPriors:
     def draw(self, theta: FloatArray, rng: np.random.Generator, skip: IntArray) -> None:
         """Replace, in place in the batch theta (B, P), every parameter with a prior by a
         draw from it, except the theta indices in `skip`."""
+        skipped = set(skip.tolist())
         for i, prior in zip(self.index.tolist(), self.priors, strict=True):
-            if i in set(skip.tolist()):
+            if i in skipped:
                 continue
             info = self.model.parameters[i]
             theta[:, i] = prior.draw(rng.random((theta.shape[0],)), info.lower, info.upper)

@@ -123,4 +123,10 @@ def run_fit(args: argparse.Namespace) -> int:
         f"train MSE {final.mse('train'):.4g}, test MSE {final.mse('test'):.4g}; "
         f"{', '.join(p.name for p in written)}"
     )
+    if final.residuals.cost.prior_penalty:
+        objective = final.objective("train")
+        print(
+            f"MAP objective (train) {objective['with_penalty']:.4g} = weighted SSE "
+            f"{objective['sse']:.4g} + prior penalty {objective['prior_penalty']:.4g}"
+        )
     return 0

@@ -202,7 +202,7 @@ def test_every_strategy_reaches_the_same_fit(
 
 
 def test_the_prior_penalty_pulls_towards_the_prior_only_when_asked(
-    toy_files: tuple[Path, Path], tmp_path: Path
+    toy_files: tuple[Path, Path], tmp_path: Path, capsys: Any
 ) -> None:
     model_path, data_path = toy_files
     with_priors = tmp_path / "toy_priors.yaml"
@@ -226,3 +226,6 @@ def test_the_prior_penalty_pulls_towards_the_prior_only_when_asked(
     objective = penalized["cost"]["objective_train"]
     assert objective["prior_penalty"] == pytest.approx(((value + 0.2) / 0.01) ** 2, rel=1e-6)
     assert objective["sse"] > plain["cost"]["objective_train"]["sse"]
+    # Only the MAP fit prints the objective with and without its penalty.
+    printed = [line for line in capsys.readouterr().out.splitlines() if "MAP objective" in line]
+    assert len(printed) == 1 and f"prior penalty {objective['prior_penalty']:.4g}" in printed[0]
