@@ -907,13 +907,14 @@ def _prior_support(
 ) -> Iterator[Problem]:
     bounds = f"[{info.lower}, {info.upper}]"
     family, scale_of_prior = FORM_OF_TYPE[prior.type]
-    if scale_of_prior == LOG and info.lower < 0:
+    # ln 0 is -inf: the penalty of a log type needs a positive lower bound, not just >= 0.
+    if scale_of_prior == LOG and info.lower <= 0:
         yield ctx.problem(
             "prior",
             path,
             f"the prior of '{info.id}' is {prior.type.value}, a distribution of positive "
             f"values, but the bounds are {bounds}",
-            "use a normal or laplace prior, or positive bounds",
+            "use a normal or laplace prior, or bounds above 0",
         )
         return
     distribution = ParameterPrior.of(replace(info, prior=prior))

@@ -301,7 +301,8 @@ priors:
 @pytest.fixture
 def toy_with_priors(tmp_path: Path) -> Any:
     path = tmp_path / "toy.yaml"
-    path.write_text(TOY + TOY_PRIORS)
+    # A log prior needs a positive lower bound.
+    path.write_text(TOY.replace("bounds: [0, 2]", "bounds: [0.1, 2]") + TOY_PRIORS)
     loaded = load_model(path)
     model = loaded.compile()
     return model, build_dataset(model, loaded.spec, _toy_table())
