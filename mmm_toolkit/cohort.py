@@ -6,6 +6,7 @@ number n of a cohort seed is the same ground truth and the same sessions in both
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,13 +20,25 @@ from mmm_toolkit.participants import (
     DrawRule,
     Environment,
     NormalizationRule,
+    ParameterDraw,
     SimulatedParticipant,
     draw_ground_truth,
     participant_seed,
     simulate_participant,
     write_participant,
 )
+from mmm_toolkit.priors import ModelPriors
 from mmm_toolkit.protocol import Protocol
+
+
+def parameter_draw(
+    choice: str | None, model: CompiledModel, say: Callable[[str], object] = lambda _: None
+) -> ParameterDraw:
+    """The draw of step 2: the choice, else `prior` when the model declares priors."""
+    has_priors = len(ModelPriors.of(model)) > 0
+    if choice == "prior" and not has_priors:
+        say(f"note: model '{model.name}' declares no priors: every parameter is drawn uniformly")
+    return "prior" if choice != "uniform" and has_priors else "uniform"
 
 
 @dataclass(frozen=True)
@@ -59,6 +72,7 @@ class Cohort:
             "protocol": self.protocol.name,
             "protocol_file": self.protocol_file or f"{self.context} default",
             "answer_noise_sd": self.answers.noise_sd,
+            "parameter_draw": self.rule.draw,
             "tool": f"mmm-toolkit {__version__}",
         }
 

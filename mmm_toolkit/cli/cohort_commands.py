@@ -55,6 +55,12 @@ def register(subparsers: Subparsers) -> None:
         help="data_maxima (default): the study's rule, the maxima of each participant's data; "
         "fixed: the maxima of the typical sessions of the draw",
     )
+    parser.add_argument(
+        "--draw",
+        choices=("prior", "uniform"),
+        help="prior (default when the model declares priors): parameters with a prior drawn "
+        "from it; uniform: every parameter uniform within its bounds",
+    )
     parser.set_defaults(func=run_simulate_cohort)
 
 
@@ -76,9 +82,9 @@ def seed_argument(text: str) -> int:
 
 def run_simulate_cohort(args: argparse.Namespace) -> int:
     from mmm_toolkit.api import load_model
-    from mmm_toolkit.cohort import Cohort
+    from mmm_toolkit.cohort import Cohort, parameter_draw
     from mmm_toolkit.contexts.loader import load_context
-    from mmm_toolkit.participants import AnswerModel, answer_scales, unused_protocol_ids
+    from mmm_toolkit.participants import AnswerModel, DrawRule, answer_scales, unused_protocol_ids
     from mmm_toolkit.protocol import load_protocol
 
     loaded = load_model(args.file, args.variant)
@@ -103,6 +109,7 @@ def run_simulate_cohort(args: argparse.Namespace) -> int:
         model,
         answer_scales(loaded.spec, model),
         AnswerModel(args.answer_sd),
+        DrawRule(draw=parameter_draw(args.draw, model, print)),
         normalization=args.normalization,
     )
     started = time.perf_counter()

@@ -45,6 +45,12 @@ def register(subparsers: Subparsers) -> None:
         metavar="S,S",
         help="further strategies fitted for the per-strategy tables (conventional,A,B)",
     )
+    parser.add_argument(
+        "--draw",
+        choices=("prior", "uniform"),
+        help="the ground truths' parameters: from the model's priors (default when it declares "
+        "them) or uniform within their bounds",
+    )
     parser.add_argument("--workers", type=count_argument, metavar="N", help="worker processes")
     parser.add_argument("--scheduler", metavar="ADDR", help="a Dask scheduler address")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
@@ -79,6 +85,7 @@ def run_experiment_command(args: argparse.Namespace) -> int:
         robust=args.robust,
         oracles=not args.no_oracles,
         strategies=_strategies(args.strategies),  # type: ignore[arg-type]
+        draw=args.draw,
     )
 
     def say(text: str) -> None:

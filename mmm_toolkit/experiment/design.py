@@ -25,7 +25,9 @@ class ExperimentDesign:
     fitted model at this horizon (0: none); robust: a further arm scoring over the fit's
     ensemble (mean); oracles: the true-model controller and the best fixed policy too;
     strategies: further identification strategies fitted (without simplification) for the
-    per-strategy comparison, beside Approach B with simplification which the controller uses.
+    per-strategy comparison, beside Approach B with simplification which the controller uses;
+    draw: how the ground truths' parameters are drawn (`prior`, `uniform`; None: from the
+    priors when the model declares them).
     """
 
     model: str
@@ -38,6 +40,7 @@ class ExperimentDesign:
     robust: bool = False
     oracles: bool = True
     strategies: tuple[Strategy, ...] = ()
+    draw: str | None = None
 
     def as_dict(self) -> dict[str, Any]:
         document = asdict(self)

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from mmm_toolkit.api import LoadedModel, load_model
-from mmm_toolkit.cohort import Cohort
+from mmm_toolkit.cohort import Cohort, parameter_draw
 from mmm_toolkit.contexts.loader import load_context
 from mmm_toolkit.control.session import (
     FIT_FILE,
@@ -38,7 +38,7 @@ from mmm_toolkit.identify.outputs import final_variants, write_outputs
 from mmm_toolkit.identify.strategies import Budget
 from mmm_toolkit.identify.truth_comparison import compare_with_truth
 from mmm_toolkit.output import write_text_atomically
-from mmm_toolkit.participants import SimulatedParticipant, answer_scales, closed_loop
+from mmm_toolkit.participants import DrawRule, SimulatedParticipant, answer_scales, closed_loop
 
 RESULT_FILE = "result.json"
 
@@ -112,6 +112,7 @@ def make_cohort(design: ExperimentDesign, loaded: LoadedModel) -> Cohort:
         environment,
         model,
         answer_scales(loaded.spec, model),
+        rule=DrawRule(draw=parameter_draw(design.draw, model)),
     )
 
 

@@ -74,7 +74,8 @@ def _header(summary: Mapping[str, Any]) -> list[str]:
         f"# In-silico experiment: {summary['model']} ({variants}), {n} participants",
         "",
         f"Cohort seed {summary['seed']}; {summary['tool']}; {summary['seconds']:.0f} s. "
-        "Per simulated participant: a ground truth drawn (`mmm simulate-cohort`'s draw), its "
+        "Per simulated participant: a ground truth drawn (`mmm simulate-cohort`'s draw, "
+        f"parameters {_draw(summary['parameter_draw'])}), its "
         "two training sessions played, the model fitted to them (Approach B with automatic "
         f"simplification, {_starts(design['starts'])}), the stability "
         "check of the fitted model, then session 3 played from the same ground truth once "
@@ -87,6 +88,10 @@ def _header(summary: Mapping[str, Any]) -> list[str]:
         "recorded per participant) cannot matter here.",
         "",
     ]
+
+
+def _draw(draw: str) -> str:
+    return "from the model's priors" if draw == "prior" else "uniform within their bounds"
 
 
 def _starts(starts: int | None) -> str:
