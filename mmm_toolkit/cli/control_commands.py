@@ -136,40 +136,39 @@ class _Run:
 
 def _simulated(run: _Run, started: float) -> int:
     from mmm_toolkit.api import load_model
-    from mmm_toolkit.control.session import decision_table, true_cost, write_outputs
-    from mmm_toolkit.participants import answer_scales, play_with_policy, read_truth, with_session
+    from mmm_toolkit.control.session import write_outputs
+    from mmm_toolkit.control.simulated import play_controlled
+    from mmm_toolkit.participants import answer_scales, read_truth
 
-    args, number = run.args, run.session.session
+    args = run.args
     document = _truth_document(args.truth)
     truth_model = load_model(args.file, document.get("variants", list(run.fit.variants)))
     model = truth_model.compile()
     seed = int(document.get("seed", 0))
-    truth = with_session(read_truth(args.truth, model), number, seed)
-    played = play_with_policy(
-        truth,
+    controlled = play_controlled(
+        truth_model.spec,
+        read_truth(args.truth, model),
+        run.policy,
+        run.problem,
         run.protocol,
         run.environment,
         answer_scales(truth_model.spec, model),
-        run.policy,
-        session=number,
+        session=run.session.session,
         participant=str(document.get("participant", "sim")),
         seed=seed,
         label=f"control:{args.controller}:{args.seed}",
     )
-    decisions = decision_table(run.problem, getattr(run.policy, "decisions", []))
-    objective = ControlProblem.from_spec(truth_model.spec, model)
     meta = run.meta | {
         "truth": str(args.truth),
         "participant_seed": seed,
-        "initial_state": dict(zip(model.slots, truth.initial[number].tolist(), strict=True)),
+        "initial_state": controlled.initial_state,
         "summary": {
-            **played.summary.as_dict(),
-            "mean_true_cost": true_cost(objective, played.true_states),
-            "decisions": int(decisions["decision"].nunique()) if len(decisions) else 0,
+            **controlled.summary(),
             "seconds": round(time.perf_counter() - started, 3),
         },
     }
-    write_outputs(args.output, played.sessions, played.true_states, decisions, meta)
+    played = controlled.played
+    write_outputs(args.output, played.sessions, played.true_states, controlled.decisions, meta)
     s = meta["summary"]
     print(
         f"{args.output}: {args.controller}, {s['episodes']} episodes, {s['data_points']} data "

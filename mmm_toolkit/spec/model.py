@@ -14,6 +14,7 @@ from typing import Annotated, Any, Literal, get_args
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, Tag
 
 from mmm_toolkit.environment.spec import DeclaredEnvironment
+from mmm_toolkit.spec.priors import PRIORS_DESCRIPTION, Prior
 
 FORMAT_VERSION = 1
 
@@ -739,6 +740,11 @@ class Identification(StrictModel):
     simplify_starts: int = Field(
         20, ge=0, description="Random starts beside the warm start in each simplification refit."
     )
+    prior_penalty: bool = Field(
+        False,
+        description="Add the parameters' priors to the cost as a MAP penalty (off: the "
+        "authors' least squares).",
+    )
 
 
 # --- variants ------------------------------------------------------------------------------
@@ -762,6 +768,7 @@ class Sections(StrictModel):
     identification: Identification = Field(
         default_factory=Identification, description=_IDENTIFICATION
     )
+    priors: dict[str, Prior] = Field(default_factory=dict, description=PRIORS_DESCRIPTION)
 
 
 class Overlay(Sections):
@@ -841,4 +848,5 @@ OVERLAY_COLLECTIONS: dict[tuple[str, ...], str] = {
     ("decision", "actions"): "action",
     ("control", "candidates"): "control candidate",
     ("control", "objective", "terms"): "objective term",
+    ("priors",): "prior",
 }
