@@ -89,6 +89,13 @@ def summary(problems: list[Problem]) -> str:
     return errors[0].as_text() + more
 
 
+class MMMWarning(UserWarning):
+    """A finding in the input that does not stop the command; the CLI prints it on one line.
+
+    The message starts with the place (file:line) and ends with the fix.
+    """
+
+
 class MMMError(Exception):
     """Base class of every error the toolkit raises on purpose."""
 
@@ -148,7 +155,7 @@ class DependencyError(MMMError):
 
 
 class ContextError(MMMError):
-    """A problem in a context plug-in's input (for example an invalid puzzle file)."""
+    """A problem in a context plug-in's own input (for example a file only the plug-in reads)."""
 
 
 class RobotError(MMMError):

@@ -660,7 +660,7 @@ class _SessionRun:
             "participant": self.context.participant,
             "session": self.plan.session,
             "index": len(self.rows),
-            "puzzle": self.episode.index,
+            "episode": self.episode.index,
             "kind": kind,
             "time": self.offset + point.time,
             "label": self.context.label,

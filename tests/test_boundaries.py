@@ -321,7 +321,7 @@ def test_an_infinite_time_is_one_problem_not_also_an_order_problem() -> None:
             "participant": ["p"] * 3,
             "session": [1, 1, 1],
             "index": [0, 1, 2],
-            "puzzle": [0, 0, 0],
+            "episode": [0, 0, 0],
             "kind": ["mid", "end", "mid"],
             "time": [0.0, np.inf, 2.0],
         }

@@ -446,7 +446,7 @@ def test_rewards_follow_the_plan(make: Make) -> None:
     ends = participant.sessions[participant.sessions["kind"] == "end"]
     for summary in participant.summaries:
         rows = ends[ends["session"] == summary.session]
-        rewarded = rows.loc[rows["input.flag"] == 1.0, "puzzle"].tolist()
+        rewarded = rows.loc[rows["input.flag"] == 1.0, "episode"].tolist()
         assert rewarded == summary.rewarded
         assert not set(rewarded) & set(summary.skipped)
 

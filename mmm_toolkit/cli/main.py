@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 from importlib import import_module
 
 from mmm_toolkit import __version__
-from mmm_toolkit.errors import MMMError
+from mmm_toolkit.errors import MMMError, MMMWarning, shorten_words
 
 # Each module defines `register(subparsers)`; the parser it adds sets `func` to a handler
 # taking the parsed namespace and returning the exit code.
@@ -54,6 +55,25 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def dispatch(args: argparse.Namespace) -> int:
     """Run the command's handler; every way it can end becomes an exit code and one line."""
+    with warnings.catch_warnings():
+        warnings.showwarning = _one_line_warning(args.command)
+        return _run(args)
+
+
+def _one_line_warning(command: str) -> Callable[..., None]:
+    """A `warnings.showwarning` printing the toolkit's warnings as one line on stderr."""
+    shown = warnings.showwarning
+
+    def show(message: Warning | str, category: type[Warning], *rest: object) -> None:
+        if not issubclass(category, MMMWarning):
+            shown(message, category, *rest)  # type: ignore[arg-type]
+            return
+        print(f"mmm {command}: warning: {shorten_words(str(message))}", file=sys.stderr)
+
+    return show
+
+
+def _run(args: argparse.Namespace) -> int:
     handler: Handler = args.func
     try:
         return handler(args)

@@ -202,7 +202,7 @@ class Estimate:
             i: _number(row[i]) for i in model.measured_ids if i in row and row[i] is not None
         }
         answers = {i: v for i, v in answers.items() if not np.isnan(v)}
-        episode, time = int(_number(row["puzzle"])), _number(row["time"])
+        episode, time = int(_number(row["episode"])), _number(row["time"])
         if answers and self._due(str(row["kind"]), episode, time):
             values = {**answers, **self.problem.resets.hidden}
             self.states = [s.with_values(model, values) for s in self.states]

@@ -10,7 +10,8 @@ column                         content
 ``index`` (int)                row counter within the session, from 0, in time order; it
                                counts every row, so ``(participant, session, index)`` is a
                                key even where help or quit rows sit between data points
-``puzzle`` (int)               episode index within the session, from 0
+``episode`` (int)              episode index within the session, from 0 (files that name
+                               it ``puzzle``, its name before, are read with a note)
 ``kind`` (str)                 ``mid``, ``end``, ``timer`` (data points), ``help``, ``quit``
 ``time`` (float, s)            time since the session start, non-decreasing within a
                                session; the elapsed session time where the source records
@@ -35,6 +36,7 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,6 +49,7 @@ from mmm_toolkit.errors import (
     DataError,
     InputUnreadableError,
     Location,
+    MMMWarning,
     Problem,
     ProblemsError,
     Severity,
@@ -54,10 +57,13 @@ from mmm_toolkit.errors import (
 )
 from mmm_toolkit.files import TABLE_SUFFIXES, read_frame, write_table
 
-REQUIRED_COLUMNS = ("participant", "session", "index", "puzzle", "kind", "time")
+EPISODE_COLUMN = "episode"
+#: The episode column's name before it became `episode`: still read, renamed on reading.
+FORMER_EPISODE_COLUMN = "puzzle"
+REQUIRED_COLUMNS = ("participant", "session", "index", EPISODE_COLUMN, "kind", "time")
 OPTIONAL_COLUMNS = ("label",)
 TEXT_COLUMNS = ("participant", "kind", "label")
-INTEGER_COLUMNS = ("session", "index", "puzzle")
+INTEGER_COLUMNS = ("session", "index", EPISODE_COLUMN)
 DATA_POINT_KINDS = ("mid", "end", "timer")
 RECORD_KINDS = ("help", "quit")
 KINDS = DATA_POINT_KINDS + RECORD_KINDS
@@ -181,7 +187,7 @@ def _suffix(path: Path) -> str:
 
 
 def read_sessions(path: str | Path) -> pd.DataFrame:
-    """Read a tidy data file as stored, without validation.
+    """Read a tidy data file as stored, without validation (a former column name renamed).
 
     Raises InputUnreadableError for a missing file, an unknown extension or unparsable content.
     """
@@ -195,7 +201,21 @@ def read_sessions(path: str | Path) -> pd.DataFrame:
         text = {name: str for name in TEXT_COLUMNS}
         return pd.read_csv(file, dtype=text, keep_default_na=False, na_values=[""])
 
-    return read_frame(path, "a tidy session table", read_csv)
+    return _with_current_names(read_frame(path, "a tidy session table", read_csv), str(path))
+
+
+def _with_current_names(df: pd.DataFrame, source: str) -> pd.DataFrame:
+    """`df` with a column of a former name renamed to the current one, and a note saying so."""
+    if FORMER_EPISODE_COLUMN not in df.columns or EPISODE_COLUMN in df.columns:
+        return df
+    warnings.warn(
+        MMMWarning(
+            f"{source}:1: column '{FORMER_EPISODE_COLUMN}' read as '{EPISODE_COLUMN}', its "
+            f"name in the format now (fix: rename the column to '{EPISODE_COLUMN}')"
+        ),
+        stacklevel=2,
+    )
+    return df.rename(columns={FORMER_EPISODE_COLUMN: EPISODE_COLUMN})
 
 
 def write_sessions(df: pd.DataFrame, path: str | Path) -> None:

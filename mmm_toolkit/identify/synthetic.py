@@ -69,7 +69,7 @@ def synthetic_table(
             "participant": PARTICIPANT,
             "session": np.repeat(np.arange(1, sessions + 1), points),
             "index": np.tile(np.arange(points), sessions),
-            "puzzle": np.tile(np.arange(points), sessions),
+            "episode": np.tile(np.arange(points), sessions),
             "kind": "end",
             "time": np.tile(np.arange(points, dtype=np.float64), sessions),
         }

@@ -25,7 +25,7 @@ PUZZLES = REPO / "mmm_toolkit" / "contexts" / "chess" / "data" / "puzzles.csv"
 
 PARAMETERS = TINY_PARAMETERS
 INPUTS = "input.x,input.flag\n1,0\n2,1\n3,0\n"
-TIDY = "participant,session,index,puzzle,kind,time,input.x\np,1,0,0,mid,1.5,1\np,1,1,0,end,3.0,2\n"
+TIDY = "participant,session,index,episode,kind,time,input.x\np,1,0,0,mid,1.5,1\np,1,1,0,end,3.0,2\n"
 HUGE = "9" * 100_000  # an integer of 100,000 digits
 LONG = "9" * 400  # an integer beyond the largest float
 SLOPE = "      slope: {bounds: [0, 2]}\n"
@@ -332,10 +332,10 @@ CORPUS: dict[str, Build] = {
     "puzzles-no-header": puzzles("a,b,c\n"),
     "play-puzzles-binary": play_puzzles(b"\x00\x01"),
     "play-append-damaged-row": play_append(
-        "participant,session,index,puzzle,time\np,1,zz,0,1\n", place="2"
+        "participant,session,index,episode,time\np,1,zz,0,1\n", place="2"
     ),
     "play-append-infinite-time": play_append(
-        "participant,session,index,puzzle,time\np,1,0,0,inf\n", place="2"
+        "participant,session,index,episode,time\np,1,0,0,inf\n", place="2"
     ),
     "play-append-not-utf8": play_append(b"participant\n\xff\xfe\n"),
     "play-append-damaged-record": play_append("participant\n", record="runs: [unclosed\n"),

@@ -135,7 +135,7 @@ def test_variants_and_a_protocol_file(tmp_path: Path, capsys: pytest.CaptureFixt
     code = _run(output, "--variant", "simplified", "--protocol", str(protocol), participants=2)
     assert code == 0
     df = load_sessions(output / "sim001" / "sessions.csv")
-    assert df["puzzle"].max() <= 5
+    assert df["episode"].max() <= 5
     assert "goal.get_help" not in df.columns  # removed by the variant
     printed = capsys.readouterr().out
     assert "note: the protocol names 'action.ask_for_help'" in printed

@@ -70,7 +70,7 @@ def test_every_controller_plays_a_session(
     summary = meta["summary"]
     if summary["ended_by"] == "plan" and controller != "protocol":
         # The last puzzle began before 35 minutes, and none after them.
-        ends = sessions.groupby("puzzle")["time"].max()
+        ends = sessions.groupby("episode")["time"].max()
         assert ends.iloc[-2] < 2100 <= ends.iloc[-1]
 
 
@@ -85,7 +85,7 @@ def test_decisions_are_what_the_session_played(person: tuple[Path, Path], tmp_pa
     reward = chosen["input.reward_given"].tolist()
     # Decision k is taken at the end of episode k - 1: its reward there, its level next.
     for row in points.to_dict("records"):
-        episode = int(row["puzzle"])
+        episode = int(row["episode"])
         assert row["input.puzzle_difficulty"] == level[episode]
         if row["kind"] == "end":
             given = reward[episode + 1] if not row["input.skipped_puzzle"] else 0

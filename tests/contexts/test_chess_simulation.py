@@ -334,9 +334,9 @@ def test_every_puzzle_has_one_end_and_at_most_one_mid(cohort: list[SimulatedPart
         last = {s.session: s.episodes - 1 for s in participant.summaries}
         points = data_points(df)
         for session, puzzle in (
-            points[["session", "puzzle"]].drop_duplicates().itertuples(index=False)
+            points[["session", "episode"]].drop_duplicates().itertuples(index=False)
         ):
-            rows = points[(points["session"] == session) & (points["puzzle"] == puzzle)]
+            rows = points[(points["session"] == session) & (points["episode"] == puzzle)]
             kinds = list(rows["kind"])
             quit_here = (
                 participant.summaries[session - 1].ended_by == "quit" and puzzle == last[session]
@@ -355,12 +355,12 @@ def test_rewards_one_per_group_never_on_a_skip(cohort: list[SimulatedParticipant
         ends = participant.sessions[participant.sessions["kind"] == "end"]
         rewarded = ends[ends["input.reward_given"] == 1.0]
         assert (rewarded["input.skipped_puzzle"] == 0.0).all()
-        groups = rewarded.groupby(["session", rewarded["puzzle"] // 3]).size()
+        groups = rewarded.groupby(["session", rewarded["episode"] // 3]).size()
         assert (groups == 1).all()
         skipped = ends[ends["input.skipped_puzzle"] == 1.0]
         for summary in participant.summaries:
             mine = skipped[skipped["session"] == summary.session]
-            assert sorted(mine["puzzle"]) == summary.skipped
+            assert sorted(mine["episode"]) == summary.skipped
 
 
 def test_sessions_end_by_quit_or_after_the_plan(cohort: list[SimulatedParticipant]) -> None:

@@ -113,7 +113,7 @@ def test_data_points_match_the_trajectory(tidy: pd.DataFrame, truth: dict[str, A
         context = record["sheet"], record["session"]
         assert row["label"] == record["sheet"], context
         assert row["session"] == record["session"], context
-        assert row["puzzle"] == record["puzzle"], context
+        assert row["episode"] == record["puzzle"], context
         assert row["kind"] == record["kind"], context
         for name, value in record["input"].items():
             if name != "input.n_wrong_attempts_per_move":

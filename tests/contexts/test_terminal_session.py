@@ -205,7 +205,7 @@ def test_session_rows_follow_the_protocol(session: Played) -> None:
     rows = session.rows
     assert session.outcome is SessionOutcome.QUIT
     assert list(rows["kind"]) == ["mid", "help", "help", "help", "end", "timer", "end", "quit"]
-    assert list(rows["puzzle"]) == [0, 0, 0, 0, 0, 1, 1, 2]
+    assert list(rows["episode"]) == [0, 0, 0, 0, 0, 1, 1, 2]
     assert list(rows["index"]) == list(range(8))
     assert list(rows["label"]) == [
         "Step 0.0",
@@ -401,7 +401,7 @@ def test_cli_continues_a_session_with_append(
     assert "exists; pass --append" in capsys.readouterr().err
     assert _cli(tmp_path, monkeypatch, quit_now, "--append") == 0
     rows = read_sessions(tmp_path / "s.csv")
-    assert list(rows["index"]) == [0, 1] and list(rows["puzzle"]) == [0, 1]
+    assert list(rows["index"]) == [0, 1] and list(rows["episode"]) == [0, 1]
     assert list(rows["kind"]) == ["quit", "quit"]
     meta = yaml.safe_load((tmp_path / "s.csv.meta.yaml").read_text())
     first, second = meta["runs"]

@@ -215,7 +215,7 @@ def test_robust_scores_over_the_ensemble(
 def _row(kind: str, episode: int, time: float, answer: float) -> dict[str, object]:
     return {
         "kind": kind,
-        "puzzle": episode,
+        "episode": episode,
         "time": time,
         **FINISHED,
         "belief.game_difficulty": answer,

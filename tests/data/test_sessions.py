@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import pandas as pd
@@ -25,7 +26,7 @@ from mmm_toolkit.data import (
     write_sessions,
 )
 from mmm_toolkit.data.sessions import column_role
-from mmm_toolkit.errors import DataError, InputUnreadableError, Problem, Severity
+from mmm_toolkit.errors import DataError, InputUnreadableError, MMMWarning, Problem, Severity
 
 SOURCE = "sessions.csv"
 
@@ -37,7 +38,7 @@ def small_frame() -> pd.DataFrame:
             "participant": ["007"] * 5,
             "session": [1, 1, 1, 2, 2],
             "index": [0, 1, 2, 0, 1],
-            "puzzle": [0, 0, 0, 0, 0],
+            "episode": [0, 0, 0, 0, 0],
             "kind": ["mid", "help", "end", "mid", "end"],
             "time": [10.0, 10.0, 25.5, 8.0, 30.0],
             "label": ["a", "b", "c", "d", "e"],
@@ -204,9 +205,9 @@ def test_text_in_a_numeric_column() -> None:
 
 
 def test_counter_must_be_a_whole_number() -> None:
-    df = small_frame().astype({"puzzle": float})
-    df.loc[0, "puzzle"] = 0.5
-    assert "'puzzle'" in only_problem(df, "data.not-an-integer").message
+    df = small_frame().astype({"episode": float})
+    df.loc[0, "episode"] = 0.5
+    assert "'episode'" in only_problem(df, "data.not-an-integer").message
 
 
 def test_unknown_kind() -> None:
@@ -427,3 +428,46 @@ def test_an_out_of_place_row_is_one_problem_against_the_largest_earlier_time() -
     [first, second] = problems_of(df, "data.time-order")
     assert (first.location.line, second.location.line) == (3, 4)
     assert "10 is before 40" in first.message and "25.5 is before 40" in second.message
+
+
+# --- the former name of the episode column ---------------------------------------------------
+
+
+def test_a_puzzle_column_is_read_as_episode_with_a_note(tmp_path: Path) -> None:
+    path = tmp_path / "old.csv"
+    small_frame().rename(columns={"episode": "puzzle"}).to_csv(path, index=False)
+    with pytest.warns(MMMWarning) as notes:
+        df = load_sessions(path)
+    [note] = notes
+    assert f"{path}:1:" in str(note.message) and "'puzzle'" in str(note.message)
+    assert "puzzle" not in df.columns
+    assert df["episode"].tolist() == [0, 0, 0, 0, 0]
+
+
+def test_a_file_with_the_current_name_is_read_without_a_note(tmp_path: Path) -> None:
+    path = tmp_path / "new.csv"
+    write_sessions(small_frame(), path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MMMWarning)
+        assert list(read_sessions(path).columns) == list(small_frame().columns)
+
+
+def test_a_puzzle_column_beside_episode_is_an_unknown_column(tmp_path: Path) -> None:
+    path = tmp_path / "both.csv"
+    df = small_frame()
+    df["puzzle"] = 7
+    write_sessions(df, path)
+    read = read_sessions(path)
+    assert read["episode"].tolist() == [0, 0, 0, 0, 0] and read["puzzle"].tolist() == [7] * 5
+    assert [p.check for p in validate_sessions(read, SOURCE)] == ["data.unknown-column"]
+
+
+def test_data_check_prints_the_note_on_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "old.csv"
+    small_frame().rename(columns={"episode": "puzzle"}).to_csv(path, index=False)
+    assert main(["data", "check", str(path)]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith(f"mmm data: warning: {path}:1: column 'puzzle' read as 'episode'")
+    assert err.count("\n") == 1

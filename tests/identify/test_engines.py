@@ -38,7 +38,7 @@ def _table(rng: np.random.Generator, points: int = 24) -> pd.DataFrame:
             "participant": "p",
             "session": np.repeat([1, 2], points // 2),
             "index": np.tile(np.arange(points // 2), 2),
-            "puzzle": 0,
+            "episode": 0,
             "kind": "end",
             "time": np.arange(points, dtype=float),
             "input.x": rng.uniform(0, 5, points),

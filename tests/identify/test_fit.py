@@ -71,7 +71,7 @@ def _sessions(model: Any, seed: int = 3) -> pd.DataFrame:
         values = run.values[0, 0]
         for k in range(n):
             row: dict[str, Any] = {
-                "participant": "toy1", "session": session, "index": k, "puzzle": k,
+                "participant": "toy1", "session": session, "index": k, "episode": k,
                 "kind": "end", "time": float(k), "input.u": u[k], "input.flag": int(flag[k]),
             }  # fmt: skip
             for variable_id in model.measured_ids:

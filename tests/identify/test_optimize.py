@@ -48,7 +48,7 @@ def linear(tmp_path_factory: pytest.TempPathFactory) -> Any:
     u = rng.uniform(0, 1, 40)
     y = 0.8 * u - 0.3 + rng.normal(0, 0.05, 40)
     table = pd.DataFrame(
-        {"participant": "p", "session": 1, "index": np.arange(40), "puzzle": 0,
+        {"participant": "p", "session": 1, "index": np.arange(40), "episode": 0,
          "kind": "end", "time": np.arange(40.0), "input.u": u, "belief.y": y}
     )  # fmt: skip
     dataset = build_dataset(model, loaded.spec, table, {})

@@ -30,7 +30,7 @@ def _tidy(path: Path) -> Path:
             emotion = float(np.clip(0.9 * emotion + 0.3 * belief + rng.normal(0, 0.03), -1, 1))
             goal = float(np.clip(0.9 * goal + 0.3 * emotion + rng.normal(0, 0.03), -1, 1))
             rows.append({
-                "participant": "p1", "session": session, "index": index, "puzzle": index,
+                "participant": "p1", "session": session, "index": index, "episode": index,
                 "kind": "end", "time": 10.0 * index, "input.x": x,
                 "input.flag": int(rng.integers(0, 2)), "belief.x": round(belief, 4),
                 "goal.g": round(goal, 4), "emotion.e": round(emotion, 4),

@@ -48,7 +48,7 @@ def _tidy(model: CompiledModel, case: dict[str, Any]) -> pd.DataFrame:
             "participant": "p",
             "session": 1,
             "index": k,
-            "puzzle": 0,
+            "episode": 0,
             "kind": "end",
             "time": float(k),
         }
@@ -142,7 +142,7 @@ def _toy_table() -> pd.DataFrame:
         rows, columns=["session", "index", "kind", "input.u", "input.flag", "belief.u", "goal.g"]
     )
     frame.insert(0, "participant", "p")
-    frame["puzzle"] = 0
+    frame["episode"] = 0
     frame["time"] = frame["index"].astype(float)
     return frame
 

@@ -487,7 +487,7 @@ def _record(
     record: dict[str, object] = {
         "participant": participant,
         "session": session,
-        "puzzle": questionnaire.puzzle,
+        "episode": questionnaire.puzzle,
         "kind": kind,
         "time": time,
         "label": questionnaire.sheet,

@@ -752,7 +752,7 @@ class ChessSession:
             "participant": self.settings.participant,
             "session": self.settings.session,
             "index": self._index,
-            "puzzle": run.counter,
+            "episode": run.counter,
             "kind": kind,
             "time": self._session_time() if time is None else time,
             "label": label,
@@ -775,12 +775,12 @@ def training_protocol() -> StudyProtocol:
 
 
 def resume_point(rows: Sequence[dict[str, object]]) -> Resume:
-    """Where a session continues after its rows already in a file (index, puzzle, time)."""
+    """Where a session continues after its rows already in a file (index, episode, time)."""
     if not rows:
         return Resume()
     return Resume(
         next_index=max(_as_int(r["index"]) for r in rows) + 1,
-        next_puzzle=max(_as_int(r["puzzle"]) for r in rows) + 1,
+        next_puzzle=max(_as_int(r["episode"]) for r in rows) + 1,
         time_offset=max(float(str(r["time"])) for r in rows),
     )
 
@@ -792,7 +792,7 @@ def _as_int(value: object) -> int:
 def read_session_rows(path: Path, participant: str, session: int) -> list[dict[str, object]]:
     """The rows of one participant's session in a CSV file written by this module.
 
-    A row of the participant without whole session, index and puzzle numbers and a finite time
+    A row of the participant without whole session, index and episode numbers and a finite time
     is located (a file without these columns is left to the check of its columns).
     """
     expected = "expected a session CSV written by `mmm chess play`; write to a new file"
@@ -806,7 +806,7 @@ def read_session_rows(path: Path, participant: str, session: int) -> list[dict[s
                 numbers = _row_numbers(row)
                 if numbers is None:
                     raise DataError(
-                        f"{path}:{reader.line_num}: no whole session, index and puzzle "
+                        f"{path}:{reader.line_num}: no whole session, index and episode "
                         f"numbers, or no finite time, in this row; {expected}"
                     )
                 if numbers == session:
@@ -819,7 +819,7 @@ def read_session_rows(path: Path, participant: str, session: int) -> list[dict[s
 def _row_numbers(row: dict[str, str]) -> int | None:
     """The session of a row whose counters are whole and time finite, else None."""
     try:
-        session, *_ = (_as_int(row[name]) for name in ("session", "index", "puzzle"))
+        session, *_ = (_as_int(row[name]) for name in ("session", "index", "episode"))
         return session if math.isfinite(float(row["time"])) else None
     except (KeyError, TypeError, ValueError, OverflowError):
         return None
