@@ -25,7 +25,7 @@ demo: $(STAMP)
 	$(BIN)/mmm simulate-cohort $(MODEL) --variant simplified --variant bias_bored \
 		--participants 10 --seed 1 -o $(OUT)/cohort
 	@if [ -d $(SHARED)/data/study_format ]; then \
-		$(BIN)/mmm data import-study $(SHARED)/data/study_format --participant demo01 \
+		$(BIN)/mmm chess import-study $(SHARED)/data/study_format --participant demo01 \
 			-o $(OUT)/demo01.csv && \
 		$(BIN)/mmm data check $(OUT)/demo01.csv --model $(MODEL); \
 	else echo "($(SHARED) not found: the sample participant's import is skipped)"; fi

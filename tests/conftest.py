@@ -7,12 +7,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from entry_points import serve_checkout_entry_points
 
 from mmm_toolkit.api import LoadedModel, load_model
 from mmm_toolkit.participants import DrawRule, draw_candidates
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 SHIPPED_MODEL = REPO_ROOT / "models" / "chess_nao.yaml"
+
+# The plug-ins this checkout declares, whatever the installed metadata says (see entry_points).
+serve_checkout_entry_points(REPO_ROOT / "pyproject.toml")
 
 #: A small valid model without warnings: every kind once, a scheduled weight, one intention.
 TINY_MODEL = """\

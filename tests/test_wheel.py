@@ -95,6 +95,9 @@ def test_installed_wheel_runs_shipped_models_by_name(tmp_path: Path) -> None:
     assert listing.returncode == 0, listing.stderr
     assert listing.stdout.startswith("chess_nao: ")
     assert "simplified" in listing.stdout
+    # The chess commands come from the wheel's entry points (the core does not import them).
+    chess = _run([mmm, "chess", "import-study", "--help"], elsewhere, env)
+    assert chess.returncode == 0, chess.stderr
     unknown = _run([mmm, "validate", "no_such_model"], elsewhere, env)
     assert unknown.returncode == 2
     assert "shipped models: chess_nao" in unknown.stdout

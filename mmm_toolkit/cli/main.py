@@ -11,14 +11,14 @@ from importlib import import_module
 
 from mmm_toolkit import __version__
 from mmm_toolkit.errors import MMMError, MMMWarning, shorten_words
+from mmm_toolkit.plugins import COMMANDS_GROUP, loaded
 
 # Each module defines `register(subparsers)`; the parser it adds sets `func` to a handler
-# taking the parsed namespace and returning the exit code.
+# taking the parsed namespace and returning the exit code. Plug-ins (such as the chess
+# context) add theirs through the entry points of mmm_toolkit.plugins.COMMANDS_GROUP.
 COMMAND_MODULES = (
     "mmm_toolkit.cli.model_commands",
     "mmm_toolkit.cli.simulate_commands",
-    "mmm_toolkit.cli.chess_commands",
-    "mmm_toolkit.cli.session_commands",  # adds `play` to the chess group: after chess_commands
     "mmm_toolkit.cli.data_commands",
     "mmm_toolkit.cli.cohort_commands",
     "mmm_toolkit.cli.fit_commands",
@@ -41,11 +41,15 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
         import_module(name).register(subparsers)
+    for register in loaded(COMMANDS_GROUP):
+        register(subparsers)  # type: ignore[operator]
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    with warnings.catch_warnings():
+        warnings.showwarning = _one_line_warning("")
+        parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
         parser.print_help(sys.stderr)
@@ -56,19 +60,20 @@ def main(argv: Sequence[str] | None = None) -> int:
 def dispatch(args: argparse.Namespace) -> int:
     """Run the command's handler; every way it can end becomes an exit code and one line."""
     with warnings.catch_warnings():
-        warnings.showwarning = _one_line_warning(args.command)
+        warnings.showwarning = _one_line_warning(f" {args.command}")
         return _run(args)
 
 
 def _one_line_warning(command: str) -> Callable[..., None]:
-    """A `warnings.showwarning` printing the toolkit's warnings as one line on stderr."""
+    """A `warnings.showwarning` printing the toolkit's warnings as one line on stderr, after
+    `mmm` and `command` (empty, or the command with a leading space)."""
     shown = warnings.showwarning
 
     def show(message: Warning | str, category: type[Warning], *rest: object) -> None:
         if not issubclass(category, MMMWarning):
             shown(message, category, *rest)  # type: ignore[arg-type]
             return
-        print(f"mmm {command}: warning: {shorten_words(str(message))}", file=sys.stderr)
+        print(f"mmm{command}: warning: {shorten_words(str(message))}", file=sys.stderr)
 
     return show
 

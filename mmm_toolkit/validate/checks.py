@@ -9,12 +9,15 @@ import math
 import re
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
+from functools import cache
 from itertools import pairwise
+from typing import cast
 
 import networkx as nx
 
 from mmm_toolkit.errors import Problem, Severity, suggestion
 from mmm_toolkit.graph import STATIC_KINDS, build_diagram
+from mmm_toolkit.plugins import CHECKS_GROUP, loaded
 from mmm_toolkit.spec.loader import Document, NodePath
 from mmm_toolkit.spec.model import (
     NAME_PATTERN,
@@ -838,6 +841,12 @@ CHECKS: tuple[Check, ...] = (
 )
 
 
+@cache
+def plugin_checks() -> tuple[Check, ...]:
+    """The checks plug-ins declare (entry points of mmm_toolkit.plugins.CHECKS_GROUP)."""
+    return tuple(cast(Check, check) for check in loaded(CHECKS_GROUP))
+
+
 def run_checks(spec: ModelSpec, document: Document, invalid_ids: set[str]) -> list[Problem]:
     ctx = Context(spec, document, build_diagram(spec), invalid_ids)
-    return [problem for check in CHECKS for problem in check(ctx)]
+    return [problem for check in (*CHECKS, *plugin_checks()) for problem in check(ctx)]

@@ -153,7 +153,7 @@ def workbook(content: bytes | None = None, cell: object = None) -> Build:
             sheet.append(["time_to_solve", "n_hints"])
             sheet.append([cell, 1])
             book.save(path)
-        argv = ["data", "import-study", str(folder), "--participant", "p"]
+        argv = ["chess", "import-study", str(folder), "--participant", "p"]
         return Case([*argv, "-o", str(folder / "t.csv")], str(path))
 
     return build

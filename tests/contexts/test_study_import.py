@@ -331,7 +331,7 @@ def test_every_problem_of_a_workbook_is_reported(tmp_path: Path) -> None:
     assert "'time_2_solve'" in message and "'Step 1.0'" in message
 
 
-# --- mmm data import-study --------------------------------------------------------------------
+# --- mmm chess import-study --------------------------------------------------------------------
 
 
 @needs_study
@@ -340,7 +340,7 @@ def test_cli_import_study(
     tmp_path: Path, suffix: str, capsys: pytest.CaptureFixture[str], truth: dict[str, Any]
 ) -> None:
     output = tmp_path / f"tidy{suffix}"
-    argv = ["data", "import-study", str(STUDY), "--participant", PID, "-o", str(output)]
+    argv = ["chess", "import-study", str(STUDY), "--participant", PID, "-o", str(output)]
     assert main(argv) == 0
     summary = capsys.readouterr().out
     assert "2 sessions, 60 data points, 3 help rows, 2 quit rows" in summary
@@ -354,7 +354,7 @@ def test_cli_import_study(
 
 @needs_study
 def test_cli_import_study_errors(tmp_path: Path) -> None:
-    bad = ["data", "import-study", str(STUDY), "--participant", PID, "-o"]
+    bad = ["chess", "import-study", str(STUDY), "--participant", PID, "-o"]
     assert main([*bad, str(tmp_path / "tidy.xlsx")]) == 1  # unknown output type
     assert main([*bad[:2], str(tmp_path / "missing"), *bad[3:], str(tmp_path / "t.csv")]) == 2
     damaged(tmp_path, delete_sheet("Performance"))

@@ -1,8 +1,7 @@
 """`mmm chess play`: a live puzzle session for a real person, recorded as tidy session data.
 
-The `chess` group is made by :mod:`mmm_toolkit.cli.chess_commands`; this module adds `play` to
-it (it must come after that module in ``COMMAND_MODULES``), or a top-level `play-chess` when the
-group is not there.
+:mod:`mmm_toolkit.contexts.chess.commands` makes the `chess` group and passes its sub-commands
+here.
 """
 
 from __future__ import annotations
@@ -33,34 +32,20 @@ DEFAULT_MODEL = "chess_nao"
 EXIT_INTERRUPTED = 130
 
 
-def register(subparsers: Subparsers) -> None:
-    """Add `play` to the `chess` group (or `play-chess` if there is no such group)."""
-    description = (
-        "A live session of chess puzzles in the terminal, following the study's protocol: "
-        "questionnaires in the middle and at the end of each puzzle, every 200 s without one, "
-        "and before each hint; Nao's rewards. Every answered questionnaire is written to the "
-        "output CSV at once, so an interrupted session loses nothing already answered."
+def register(chess_commands: Subparsers) -> None:
+    """Add `play` to the sub-commands of the `chess` group."""
+    parser = chess_commands.add_parser(
+        "play",
+        help="play a live puzzle session",
+        description=(
+            "A live session of chess puzzles in the terminal, following the study's protocol: "
+            "questionnaires in the middle and at the end of each puzzle, every 200 s without "
+            "one, and before each hint; Nao's rewards. Every answered questionnaire is written "
+            "to the output CSV at once, so an interrupted session loses nothing already answered."
+        ),
     )
-    chess_group = _chess_group(subparsers)
-    if chess_group is None:
-        parser = subparsers.add_parser("play-chess", help="play a live puzzle session")
-    else:
-        parser = chess_group.add_parser("play", help="play a live puzzle session")
-    parser.description = description
     _add_arguments(parser)
     parser.set_defaults(func=run_play)
-
-
-def _chess_group(subparsers: Subparsers) -> Subparsers | None:
-    """The sub-command action of the existing `chess` parser, if there is one."""
-    chess_parser = subparsers.choices.get("chess")
-    if chess_parser is None:
-        return None
-    # argparse has no public way to reach a parser's sub-commands.
-    for action in chess_parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            return action
-    return None
 
 
 def _add_arguments(parser: argparse.ArgumentParser) -> None:

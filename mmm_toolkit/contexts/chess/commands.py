@@ -1,4 +1,9 @@
-"""Commands of the chess context plug-in: `mmm chess puzzles FILE`."""
+"""Commands of the chess context plug-in: the `mmm chess` group (`puzzles`, `play`,
+`import-study`).
+
+Registered through the ``mmm_toolkit.commands`` entry point in pyproject.toml: the core CLI
+does not know this module.
+"""
 
 from __future__ import annotations
 
@@ -13,9 +18,13 @@ if TYPE_CHECKING:
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Add the `chess` command group."""
+    """Add the `chess` command group: `puzzles` here, `play` and `import-study` from theirs."""
+    from mmm_toolkit.contexts.chess import import_command, play_command
+
     chess_parser = subparsers.add_parser(
-        "chess", help="chess context: puzzle files", description="Commands of the chess context."
+        "chess",
+        help="chess context: puzzle files, live sessions, the study's workbooks",
+        description="Commands of the chess context.",
     )
     chess_parser.set_defaults(func=lambda _args: _usage(chess_parser))
     commands = chess_parser.add_subparsers(dest="chess_command", metavar="SUBCOMMAND")
@@ -31,6 +40,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     puzzles.add_argument("file", type=Path, metavar="FILE", help="lichess puzzle CSV file")
     puzzles.add_argument("--json", action="store_true", help="print the report as JSON")
     puzzles.set_defaults(func=_puzzles)
+    play_command.register(commands)
+    import_command.register(commands)
 
 
 def _usage(parser: argparse.ArgumentParser) -> int:
