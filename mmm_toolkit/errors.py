@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import difflib
 import re
+import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -92,8 +93,13 @@ def summary(problems: list[Problem]) -> str:
 class MMMWarning(UserWarning):
     """A finding in the input that does not stop the command; the CLI prints it on one line.
 
-    The message starts with the place (file:line) and ends with the fix.
+    Made by :func:`warn` from a Problem: the place, the check, the message and the fix.
     """
+
+
+def warn(problem: Problem) -> None:
+    """Report a problem that does not stop the command (a warning) through `warnings`."""
+    warnings.warn(MMMWarning(problem.as_text()), stacklevel=3)
 
 
 class MMMError(Exception):

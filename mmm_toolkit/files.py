@@ -267,36 +267,40 @@ def read_frame(
         raise InputUnreadableError(f"{source}: not readable ({first}); {expected}") from None
 
 
-def _numbers_of(column: pd.Series) -> pd.Series:
-    """A column as float64 (vectorized): `true`/`false` in any case are 1 and 0, other text
-    that is not a number NaN."""
+#: Words a table cell may hold for a boolean (any case, around spaces ignored): 1 or 0.
+BOOLEAN_WORDS = {"true": 1.0, "yes": 1.0, "false": 0.0, "no": 0.0}
+#: How a fix names what a number cell may hold.
+NUMBER_CELL = "a number (decimal point '.'; a boolean as 0/1, true/false or yes/no)"
+
+
+def cell_numbers(column: pd.Series) -> pd.Series:
+    """A column as float64 (vectorized): the BOOLEAN_WORDS as 1 and 0, other text that is not
+    a number NaN."""
     if pd.api.types.is_bool_dtype(column) or pd.api.types.is_numeric_dtype(column):
         return column.astype("float64")
-    text = column.astype("string").str.strip().str.lower()
-    flag = text.isin(["true", "false"]).fillna(False).astype(bool)
-    numbers = pd.to_numeric(
-        column.where(~flag, (text == "true").astype("float64")), errors="coerce"
-    )
+    words = column.astype("string").str.strip().str.lower().map(BOOLEAN_WORDS)
+    numbers = pd.to_numeric(column.where(words.isna(), words), errors="coerce")
     return numbers.astype("float64")
 
 
 def _numeric(values: pd.DataFrame, source: str, lines: Sequence[int]) -> pd.DataFrame:
     """The cells as numbers; text that is not one, or a number that is not finite, is located.
 
-    Empty cells stay NaN; `true`/`false` (any case) are 1 and 0.
+    Empty cells stay NaN; the BOOLEAN_WORDS are 1 and 0.
     """
-    numeric = pd.DataFrame({name: _numbers_of(values[name]) for name in values.columns})
+    numeric = pd.DataFrame({name: cell_numbers(values[name]) for name in values.columns})
     bad = (numeric.isna() & values.notna()) | np.isinf(numeric)
     if bad.to_numpy().any():
         row, column = np.argwhere(bad.to_numpy())[0]
         raise DataError(
             f"{source}:{lines[row]}: column '{values.columns[column]}' holds "
-            f"{describe(values.iat[row, column])}, not a finite number"
+            f"{describe(values.iat[row, column])}, not a finite number (fix: write "
+            f"{NUMBER_CELL}, or leave the cell empty if unknown)"
         )
     return numeric
 
 
-def _row_lines(table: pd.DataFrame) -> list[int]:
+def row_lines(table: pd.DataFrame) -> list[int]:
     """The line of each row in a CSV file read whole: the header is line 1."""
     return [int(i) + 2 for i in range(len(table))]
 
@@ -312,7 +316,7 @@ def step_rows(
     Empty cells impose nothing; a row with no value is no reset. `columns`, when given, are
     the only value columns allowed.
     """
-    lines = _row_lines(table)
+    lines = row_lines(table)
     values = table.drop(columns=["step"]) if "step" in table.columns else table
     for name in values.columns:
         if columns is not None and str(name) not in columns:
@@ -353,7 +357,7 @@ def check_inputs(
     `lines` are the file lines of the rows (default: the rows of a whole CSV file). Only
     keep_last inputs may have empty cells (perceptual access holds the last captured value).
     """
-    lines = _row_lines(table) if lines is None else lines
+    lines = row_lines(table) if lines is None else lines
     if table.empty:
         raise DataError(f"{source}: the table has no rows; give one row per step")
     table_inputs = model.inputs

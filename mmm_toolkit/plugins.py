@@ -13,10 +13,9 @@ The chess context registers its `mmm chess` group this way; the core imports no 
 
 from __future__ import annotations
 
-import warnings
 from importlib.metadata import EntryPoint, entry_points
 
-from mmm_toolkit.errors import MMMWarning
+from mmm_toolkit.errors import Location, Problem, Severity, warn
 
 COMMANDS_GROUP = "mmm_toolkit.commands"
 CHECKS_GROUP = "mmm_toolkit.checks"
@@ -38,12 +37,13 @@ def loaded(group: str) -> list[object]:
         try:
             objects.append(entry.load())
         except Exception as error:  # any error of foreign code: the plug-in is skipped
-            warnings.warn(
-                MMMWarning(
-                    f"plug-in '{entry.name}' ({entry.value}) of {group} not loaded "
-                    f"({type(error).__name__}: {error}) (fix: reinstall or uninstall the "
-                    "package that declares it)"
-                ),
-                stacklevel=2,
+            warn(
+                Problem(
+                    Severity.WARNING,
+                    "plugin.not-loaded",
+                    Location(f"entry point {entry.name} = {entry.value}"),
+                    f"plug-in of {group} not loaded ({type(error).__name__}: {error})",
+                    "reinstall or uninstall the package that declares it",
+                )
             )
     return objects

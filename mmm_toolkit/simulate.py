@@ -16,6 +16,7 @@ from scipy import sparse
 from mmm_toolkit.compile import kernels
 from mmm_toolkit.compile.model import BoolArray, CompiledModel, FloatArray
 from mmm_toolkit.errors import DataError, ParameterError
+from mmm_toolkit.files import cell_numbers
 
 InputRows = Sequence[Mapping[str, float | bool | int]]
 
@@ -26,7 +27,8 @@ InputRows = Sequence[Mapping[str, float | bool | int]]
 def input_matrix(model: CompiledModel, rows: InputRows | pd.DataFrame) -> FloatArray:
     """Inputs (S, n_inputs) in the model's column order, from dict rows or a DataFrame.
 
-    Columns may be named `input.<name>` or `<name>`; booleans become 0/1, a missing value NaN.
+    Columns may be named `input.<name>` or `<name>`; booleans (and their words, see
+    `files.BOOLEAN_WORDS`) become 1/0, a missing value NaN.
     An input the model does not read (`recorded_only`) may be absent; it is then 0.
     """
     frame = rows if isinstance(rows, pd.DataFrame) else pd.DataFrame(list(rows))
@@ -40,7 +42,7 @@ def input_matrix(model: CompiledModel, rows: InputRows | pd.DataFrame) -> FloatA
                 missing.append(input_id)
             columns.append(np.zeros(len(frame)))
             continue
-        columns.append(_column_numbers(frame[name]))
+        columns.append(cell_numbers(frame[name]).to_numpy(dtype=np.float64, na_value=np.nan))
     if missing:
         raise DataError(
             f"the inputs lack the column(s) {', '.join(missing)} of model '{model.name}'"
@@ -48,20 +50,6 @@ def input_matrix(model: CompiledModel, rows: InputRows | pd.DataFrame) -> FloatA
     if not columns:
         return np.zeros((len(frame), 0))
     return np.column_stack(columns)
-
-
-def _column_numbers(column: pd.Series) -> FloatArray:
-    """A column as float64, whole-column operations only: booleans and `true`/`false` text
-    become 1/0, other text NaN."""
-    if pd.api.types.is_bool_dtype(column) or pd.api.types.is_numeric_dtype(column):
-        return column.to_numpy(dtype=np.float64, na_value=np.nan)
-    numbers = pd.to_numeric(column, errors="coerce").to_numpy(
-        dtype=np.float64, na_value=np.nan, copy=True
-    )
-    text = column.astype("string").str.strip().str.lower()
-    for word, value in (("true", 1.0), ("false", 0.0)):
-        numbers[text.eq(word).to_numpy(dtype=bool, na_value=False)] = value
-    return numbers
 
 
 def participant_maxima(model: CompiledModel, inputs: FloatArray) -> dict[str, float]:
@@ -132,8 +120,14 @@ def perceive(
         if flag >= 0:
             captured &= np.nan_to_num(raw[..., flag]) != 0
         perceived[..., column] = _hold_last(raw[..., column], captured)
-    if np.isnan(perceived).any():
-        raise DataError("inputs have missing values; only keep_last inputs may have gaps")
+    missing = np.argwhere(np.isnan(perceived.reshape(-1, perceived.shape[-1])))
+    if missing.size:
+        row, column = missing[0]
+        raise DataError(
+            f"input '{table.ids[column]}' is missing or not a number at row {row + 1} of the "
+            "inputs; only keep_last inputs may have gaps (fix: fill it in, as a number; a "
+            "boolean as 0/1, true/false or yes/no)"
+        )
     return perceived / divisor_vector(model, normalization)
 
 

@@ -52,7 +52,10 @@ def test_a_plugin_that_does_not_load_is_left_out_with_a_warning(
     with declared("broken-plugin", broken):
         assert main(["chess", "puzzles", str(REPO_ROOT / "no.csv")]) == 2
     err = capsys.readouterr().err.splitlines()
-    assert err[0].startswith("mmm: warning: plug-in 'broken' (no_such_module_anywhere:register)")
+    expected = (
+        "mmm: entry point broken = no_such_module_anywhere:register: warning [plugin.not-loaded]"
+    )
+    assert err[0].startswith(expected)
     assert "ModuleNotFoundError" in err[0] and "fix:" in err[0]
     assert err[1].startswith("mmm chess: ")  # the chess plug-in still ran
 

@@ -324,7 +324,9 @@ def test_search_scale_round_trip(toy: CompiledModel) -> None:
 def test_inputs_must_be_complete(toy: CompiledModel) -> None:
     with pytest.raises(DataError, match=re.escape("input.praise")):
         input_matrix(toy, [{"effort": 1.0}])
-    with pytest.raises(DataError, match="missing values"):
+    with pytest.raises(
+        DataError, match=re.escape("input 'input.effort' is missing or not a number at row 1")
+    ):
         perceive(toy, np.array([[np.nan, 0.0]]))
     with pytest.raises(DataError, match="positive"):
         perceive(toy, np.array([[1.0, 0.0]]), {"input.effort": 0.0})

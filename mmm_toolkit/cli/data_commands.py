@@ -49,12 +49,19 @@ def _usage(parser: argparse.ArgumentParser) -> int:
 def _model_problems(
     df: pd.DataFrame, source: str, model_file: str, variants: list[str]
 ) -> list[Problem]:
-    """Every input the model reads and every variable it measures must be in the data."""
+    """Every input the model reads and every variable it measures must be in the data; input
+    values off their declared type or range are warnings."""
     from mmm_toolkit.api import load_model
+    from mmm_toolkit.data.inputs import input_value_problems
     from mmm_toolkit.data.sessions import check_against_model
+    from mmm_toolkit.files import row_lines
 
-    model = load_model(model_file, variants).compile()
-    return check_against_model(df, source, model.inputs.read_ids, model.measured_ids)
+    loaded = load_model(model_file, variants)
+    model = loaded.compile()
+    return [
+        *check_against_model(df, source, model.inputs.read_ids, model.measured_ids),
+        *input_value_problems(df, loaded.spec, source, row_lines(df)),
+    ]
 
 
 def run_check(args: argparse.Namespace) -> int:

@@ -73,7 +73,7 @@ def _one_line_warning(command: str) -> Callable[..., None]:
         if not issubclass(category, MMMWarning):
             shown(message, category, *rest)  # type: ignore[arg-type]
             return
-        print(f"mmm{command}: warning: {shorten_words(str(message))}", file=sys.stderr)
+        print(f"mmm{command}: {shorten_words(str(message))}", file=sys.stderr)
 
     return show
 

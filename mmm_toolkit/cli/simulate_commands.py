@@ -60,11 +60,13 @@ def run_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
     from mmm_toolkit.api import load_model
+    from mmm_toolkit.data.inputs import warn_input_values
     from mmm_toolkit.files import (
         check_inputs,
         parameter_theta,
         read_parameters,
         read_table,
+        row_lines,
         step_rows,
         table_suffix,
         write_table,
@@ -83,6 +85,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     if args.session is not None:
         table, lines = session_points(table, args.session, args.inputs)
     check_inputs(model, table, args.inputs, lines)
+    warn_input_values(table, loaded.spec, args.inputs, lines or row_lines(table))
     inputs = input_matrix(model, table)
     resets = (
         step_rows(

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import math
 import re
-import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,13 +48,13 @@ from mmm_toolkit.errors import (
     DataError,
     InputUnreadableError,
     Location,
-    MMMWarning,
     Problem,
     ProblemsError,
     Severity,
     describe,
+    warn,
 )
-from mmm_toolkit.files import TABLE_SUFFIXES, read_frame, write_table
+from mmm_toolkit.files import NUMBER_CELL, TABLE_SUFFIXES, cell_numbers, read_frame, write_table
 
 EPISODE_COLUMN = "episode"
 #: The episode column's name before it became `episode`: still read, renamed on reading.
@@ -119,6 +118,8 @@ class SessionDataError(DataError, ProblemsError):
 
 
 Role = Literal["required", "optional", "input", "variable", "raw", "action", "unknown"]
+#: Columns whose booleans may be written as words (see files.BOOLEAN_WORDS).
+_BOOLEAN_ROLES: tuple[Role, ...] = ("input", "action")
 
 
 def column_role(name: str) -> Role:
@@ -175,7 +176,7 @@ def tidy_dtypes(df: pd.DataFrame) -> pd.DataFrame:
         elif column in INTEGER_COLUMNS:
             out[column] = _as_float(out[column]).astype("int64")
         else:
-            out[column] = _as_float(out[column]).astype("float64")
+            out[column] = _values(out, column)
     return out
 
 
@@ -208,12 +209,14 @@ def _with_current_names(df: pd.DataFrame, source: str) -> pd.DataFrame:
     """`df` with a column of a former name renamed to the current one, and a note saying so."""
     if FORMER_EPISODE_COLUMN not in df.columns or EPISODE_COLUMN in df.columns:
         return df
-    warnings.warn(
-        MMMWarning(
-            f"{source}:1: column '{FORMER_EPISODE_COLUMN}' read as '{EPISODE_COLUMN}', its "
-            f"name in the format now (fix: rename the column to '{EPISODE_COLUMN}')"
-        ),
-        stacklevel=2,
+    warn(
+        _warning(
+            source,
+            1,
+            "data.former-column",
+            f"column '{FORMER_EPISODE_COLUMN}' read as '{EPISODE_COLUMN}', its name now",
+            f"rename the column to '{EPISODE_COLUMN}'",
+        )
     )
     return df.rename(columns={FORMER_EPISODE_COLUMN: EPISODE_COLUMN})
 
@@ -244,6 +247,13 @@ def _as_float(column: pd.Series) -> pd.Series:
     if column.dtype == bool:
         return column.astype("float64")
     return pd.to_numeric(column, errors="coerce").astype("float64")
+
+
+def _values(df: pd.DataFrame, name: str) -> pd.Series:
+    """A numeric column as float; inputs and actions may be booleans written as words."""
+    if column_role(name) in _BOOLEAN_ROLES:
+        return cell_numbers(df[name])
+    return _as_float(df[name])
 
 
 def _line(position: int) -> int:
@@ -315,15 +325,18 @@ def _check_not_a_number(df: pd.DataFrame, source: str) -> list[Problem]:
     for name in map(str, df.columns):
         if name in TEXT_COLUMNS or column_role(name) == "unknown":
             continue
-        values = _as_float(df[name])
+        values = _values(df, name)
         bad = df[name].notna() & values.isna()
+        cell = (
+            NUMBER_CELL if column_role(name) in _BOOLEAN_ROLES else "a number (decimal point '.')"
+        )
         problems += [
             _error(
                 source,
                 _line(i),
                 "data.not-a-number",
                 f"column '{name}': {describe(df[name].iloc[i])} is not a number",
-                "write a number (decimal point '.'), or leave the cell empty if unknown",
+                f"write {cell}, or leave the cell empty if unknown",
             )
             for i in _positions(bad)
         ]
@@ -479,7 +492,7 @@ def _check_raw(df: pd.DataFrame, source: str, name: str, scale: Scale) -> list[P
 def _check_actions(df: pd.DataFrame, source: str) -> list[Problem]:
     problems = []
     for name in action_columns(df):
-        values = _as_float(df[name])
+        values = _values(df, name)
         bad = values.notna() & ~values.isin([0.0, 1.0])
         problems += [
             _error(
@@ -675,6 +688,6 @@ def input_maxima(df: pd.DataFrame, inputs: Sequence[str]) -> dict[str, float]:
     for name in inputs:
         if name not in df.columns:
             raise DataError(f"cannot normalize '{name}': no such column")
-        maximum = _as_float(df[name]).max()
+        maximum = _values(df, name).max()
         divisors[name] = 1.0 if pd.isna(maximum) or maximum == 0 else float(maximum)
     return divisors

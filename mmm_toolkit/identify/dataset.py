@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from mmm_toolkit.compile.model import BoolArray, CompiledModel, FloatArray, IntArray
+from mmm_toolkit.data.inputs import warn_input_values
 from mmm_toolkit.data.sessions import DATA_POINT_KINDS, load_sessions
 from mmm_toolkit.errors import DataError
 from mmm_toolkit.simulate import input_ids, input_matrix, participant_maxima, perceive
@@ -120,6 +121,8 @@ def build_dataset(
     points = _ordered_points(table)
     raw = input_matrix(model, points)
     _check_inputs(model, raw, points)
+    for source, rows in points.groupby("_source", sort=False):
+        warn_input_values(rows, spec, str(source), rows["_line"].tolist())
     if normalization is None:
         complete = table[_has_inputs(model, table)]
         normalization = participant_maxima(model, input_matrix(model, complete))

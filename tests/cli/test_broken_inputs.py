@@ -3,7 +3,9 @@
 Every entry must end with exit 1 or 2 and a report naming the file and the place (line, or
 row and column): one line on stderr when the command fails, or a problem line on stdout for
 the commands that report problems (`validate`, `data check`, `chess puzzles`). Never exit 70
-(an internal error), never a traceback.
+(an internal error), never a traceback. A second corpus holds inputs that are read but are
+suspicious (values off their declared type or range, a former column name): exit 0 and one
+warning line naming the file, the line, the column and the fix.
 """
 
 from __future__ import annotations
@@ -296,6 +298,7 @@ CORPUS: dict[str, Build] = {
     "inputs-huge-text-cell": simulate(
         "inputs", "input.x,input.flag\n1,0\n" + "a" * 100_000 + ",1\n", "3"
     ),
+    "inputs-boolean-word-unknown": simulate("inputs", "input.x,input.flag\n1,no\n2,maybe\n", "3"),
     "inputs-no-rows": simulate("inputs", "input.x,input.flag\n"),
     "inputs-empty-file": simulate("inputs", ""),
     "inputs-binary": simulate("inputs", b"\xff\xfe\x00\x01"),
@@ -313,6 +316,7 @@ CORPUS: dict[str, Build] = {
     "tidy-overflowing-session": data(TIDY.replace("p,1,1,0", "p,1e400,1,0"), "3"),
     "tidy-huge-integer-session": data(TIDY.replace("p,1,1,0", f"p,{HUGE},1,0"), "3"),
     "tidy-text-in-time": data(TIDY.replace("end,3.0", "end,soon"), "3"),
+    "tidy-boolean-word-unknown": data(TIDY.replace("end,3.0,2", "end,3.0,maybe"), "3"),
     "tidy-empty": data(""),
     "tidy-binary": data(b"\xff\xfe\x00\x01"),
     "tidy-not-parquet": data("hello", name="tidy.parquet"),
@@ -345,6 +349,68 @@ CORPUS: dict[str, Build] = {
     "protocol-nan-timer": protocol("timer_seconds: 200\n", "timer_seconds: .nan\n"),
     "protocol-huge-integer-play": protocol("group_size: 3\n", f"group_size: {HUGE}\n", "play"),
 }
+
+
+# --- inputs that are read, with a warning ----------------------------------------------------
+
+#: The tiny model with input.x declared as an integer in [0, 10].
+DECLARED_MODEL = _edit(
+    TINY_MODEL,
+    "  input.x:\n    concept: an input\n",
+    "  input.x:\n    concept: an input\n    type: integer\n    range: [0, 10]\n",
+)
+
+
+def declared_simulate(inputs: str, place: str) -> Build:
+    """`mmm simulate` of the declared model on an inputs table with a value off its declaration."""
+
+    def build(folder: Path) -> Case:
+        model_path = _write(folder, "model.yaml", DECLARED_MODEL)
+        table = _write(folder, "in.csv", inputs)
+        argv = ["simulate", str(model_path), "--params", str(_write(folder, "p.yaml", PARAMETERS))]
+        argv += ["--inputs", str(table), "-o", str(folder / "out.csv")]
+        return Case(argv, f"{table}:{place}")
+
+    return build
+
+
+def declared_data(tidy: str, place: str) -> Build:
+    """`mmm data check --model` of a tidy file against the declared model."""
+
+    def build(folder: Path) -> Case:
+        model_path = _write(folder, "model.yaml", DECLARED_MODEL)
+        table = _write(folder, "tidy.csv", tidy)
+        return Case(["data", "check", str(table), "--model", str(model_path)], f"{table}:{place}")
+
+    return build
+
+
+TIDY_DECLARED = (
+    "participant,session,index,episode,kind,time,input.x,input.flag,belief.x,goal.g,emotion.e\n"
+    "p,1,0,0,mid,1,1,yes,0.1,0.2,0.3\np,1,1,0,end,2,2,No,0.2,0.1,0.4\n"
+)
+
+WARNED: dict[str, Build] = {
+    "inputs-outside-range": declared_simulate("input.x,input.flag\n1,0\n30,1\n", "3"),
+    "inputs-not-whole": declared_simulate("input.x,input.flag\n1,0\n2.5,1\n", "3"),
+    "inputs-boolean-not-0-or-1": declared_simulate("input.x,input.flag\n1,0\n2,2\n", "3"),
+    "tidy-outside-range": declared_data(TIDY_DECLARED.replace("end,2,2,", "end,2,-4,"), "3"),
+    "tidy-boolean-not-0-or-1": declared_data(TIDY_DECLARED.replace("yes", "3"), "2"),
+    "tidy-former-episode-column": data(TIDY.replace(",episode,", ",puzzle,"), "1"),
+}
+
+
+@pytest.mark.parametrize("name", list(WARNED))
+def test_a_suspicious_input_is_read_with_one_located_warning(
+    name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    case = WARNED[name](tmp_path)
+    code, out, err = _run(case.argv, capsys)
+    assert code == 0, (code, out, err)
+    warned = [line for line in (out + err).splitlines() if "warning [" in line]
+    assert len(warned) == 1, out + err
+    assert case.place + ": warning [" in warned[0] and "(fix: " in warned[0]
+    assert "column '" in warned[0]
 
 
 def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:

@@ -439,7 +439,7 @@ def test_a_puzzle_column_is_read_as_episode_with_a_note(tmp_path: Path) -> None:
     with pytest.warns(MMMWarning) as notes:
         df = load_sessions(path)
     [note] = notes
-    assert f"{path}:1:" in str(note.message) and "'puzzle'" in str(note.message)
+    assert str(note.message).startswith(f"{path}:1: warning [data.former-column] column 'puzzle'")
     assert "puzzle" not in df.columns
     assert df["episode"].tolist() == [0, 0, 0, 0, 0]
 
@@ -469,5 +469,6 @@ def test_data_check_prints_the_note_on_one_line(
     small_frame().rename(columns={"episode": "puzzle"}).to_csv(path, index=False)
     assert main(["data", "check", str(path)]) == 0
     err = capsys.readouterr().err
-    assert err.startswith(f"mmm data: warning: {path}:1: column 'puzzle' read as 'episode'")
+    expected = f"mmm data: {path}:1: warning [data.former-column] column 'puzzle' read as 'episode'"
+    assert err.startswith(expected) and "(fix: rename the column to 'episode')" in err
     assert err.count("\n") == 1
