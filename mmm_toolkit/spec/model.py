@@ -418,6 +418,29 @@ class UpdateOrder(StrEnum):
     PK_EACH_ITERATION = "pk_each_iteration"
 
 
+Bounds = tuple[float, float] | None
+
+
+def _default_bounds_field(kind: str) -> Any:
+    return Field(None, description=f"Bounds [low, high] of the weights of linkages into a {kind}.")
+
+
+class DefaultBounds(StrictModel):
+    """Bounds of estimated linkage weights without their own, by the kind of the linkage's
+    target; an unknown kind is an error, as every unknown field."""
+
+    pk: Bounds = _default_bounds_field("pk")
+    bias: Bounds = _default_bounds_field("bias")
+    belief: Bounds = _default_bounds_field("belief")
+    goal: Bounds = _default_bounds_field("goal")
+    emotion: Bounds = _default_bounds_field("emotion")
+
+    def of(self, kind: Kind) -> tuple[float, float] | None:
+        """The default bounds of linkages into `kind` (None: not given, or not a target)."""
+        bounds: tuple[float, float] | None = getattr(self, kind.value, None)
+        return bounds if kind in LINKAGE_TARGET_KINDS else None
+
+
 class Cognition(StrictModel):
     """Cognition: cognitive linkages among perceived knowledge, biases and the states."""
 
@@ -435,15 +458,10 @@ class Cognition(StrictModel):
             {k.value: f"Self weight of every {k.value} without its own." for k in _STATES},
         ),
     )
-    default_bounds: dict[str, tuple[float, float]] = Field(
-        default_factory=dict,
-        description="Bounds of estimated weights without their own, keyed by target kind.",
-        json_schema_extra=_key_schema(
-            names={
-                k.value: f"Bounds [low, high] of the weights of linkages into a {k.value}."
-                for k in LINKAGE_TARGET_KINDS
-            }
-        ),
+    default_bounds: DefaultBounds = Field(
+        default_factory=lambda: DefaultBounds(),
+        description="Bounds of estimated linkage weights without their own, keyed by the "
+        "target's kind (they serve linkages only).",
     )
     linkages: dict[str, LinkageField] = Field(
         default_factory=dict,

@@ -26,6 +26,7 @@ from mmm_toolkit.spec.loader import NodePath
 from mmm_toolkit.spec.model import (
     FAMILY_FIELDS,
     Comparison,
+    DefaultBounds,
     Kind,
     Linkage,
     ModelSpec,
@@ -198,12 +199,10 @@ def _term(key: str, term: object, family: str) -> ResolvedTerm:
     return ResolvedTerm(key, split_link(key), family, tuple(fields))
 
 
-def _linkage(
-    key: str, linkage: Linkage, default_bounds: Mapping[str, tuple[float, float]]
-) -> ResolvedLinkage:
+def _linkage(key: str, linkage: Linkage, default_bounds: DefaultBounds) -> ResolvedLinkage:
     ends = split_link(key)
     target_kind = kind_of(ends[0]) if ends else None
-    default = default_bounds.get(target_kind.value) if target_kind else None
+    default = default_bounds.of(target_kind) if target_kind else None
     path: NodePath = ("cognition", "linkages", key)
     schedule = linkage.schedule
     if schedule is None:
@@ -242,7 +241,9 @@ def _intention(intention_id: str, spec: ModelSpec) -> ResolvedIntention:
         for state_id, weight in intention.terms.items()
     )
     offset = (
-        ResolvedParameter(ParameterKey(Role.OFFSET, intention_id), intention.offset, base)
+        ResolvedParameter(
+            ParameterKey(Role.OFFSET, intention_id), intention.offset, (*base, "offset")
+        )
         if intention.offset is not None
         else None
     )

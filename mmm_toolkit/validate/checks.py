@@ -560,8 +560,7 @@ def check_parameters(ctx: Context) -> Iterator[Problem]:
                 "missing-bounds",
                 info.path,
                 f"the estimated parameter '{info.id}' has no bounds",
-                "add 'bounds: [low, high]', or default bounds for its target kind under "
-                "cognition.default_bounds",
+                _bounds_fix(info.path),
             )
         elif info.lower >= info.upper:
             yield ctx.problem(
@@ -585,6 +584,14 @@ def check_parameters(ctx: Context) -> Iterator[Problem]:
                 f"'{info.id}' is searched on log10 scale, so its bounds must be positive",
                 "use a positive lower bound, or scale: lin",
             )
+
+
+def _bounds_fix(path: NodePath) -> str:
+    """Where bounds go: on the parameter itself; for a linkage weight, also by target kind."""
+    here = f"add 'bounds: [low, high]' to '{path[-1]}'"
+    if path[:2] == ("cognition", "linkages"):
+        return here + ", or default bounds for its target kind under cognition.default_bounds"
+    return here + " (cognition.default_bounds serves linkage weights only)"
 
 
 def check_self_weights(ctx: Context) -> Iterator[Problem]:

@@ -15,9 +15,9 @@ from typing import Any
 from pydantic import ValidationError
 from pydantic_core import ErrorDetails
 
-from mmm_toolkit.errors import Problem, Severity, describe
+from mmm_toolkit.errors import Problem, Severity, describe, suggestion
 from mmm_toolkit.spec.loader import Document, NodePath
-from mmm_toolkit.spec.model import OVERLAY_COLLECTIONS, ModelSpec
+from mmm_toolkit.spec.model import OVERLAY_COLLECTIONS, DefaultBounds, ModelSpec
 
 _MAX_ROUNDS = 50
 _VARIANTS = ("variants",)
@@ -111,6 +111,13 @@ def _message(error: ErrorDetails, path: NodePath) -> tuple[str, str]:
         return (
             f"the key '{_yaml_text(error.get('input'))}' is not a string",
             "write ids as text; quote a key that YAML reads as a number, date, boolean or null",
+        )
+    if kind == "extra_forbidden" and path[-2:-1] == ("default_bounds",):
+        kinds = ", ".join(DefaultBounds.model_fields)
+        return (
+            f"unknown kind '{name}' in default_bounds",
+            f"key default bounds by the kind of the linkages' target: {kinds}"
+            f"{suggestion(name, DefaultBounds.model_fields)}",
         )
     if kind == "extra_forbidden":
         return f"unknown field '{name}'", "remove it or check its spelling against the schema"

@@ -231,6 +231,14 @@ CORPUS: dict[str, Build] = {
         needle="initial: .inf",
     ),
     "model-overflowing-float": model("    goal: 1.0e+400\n"),
+    "model-default-bounds-unknown-kind": model(
+        "    goal: [-0.5, 0.5]\n    foo: [0, 1]\n", "    goal: [-0.5, 0.5]\n", needle="foo:"
+    ),
+    "model-offset-without-bounds": model(
+        "      terms: {goal.g: 1}\n      offset: estimate\n",
+        "      terms: {goal.g: 1}\n",
+        needle="offset: estimate",
+    ),
     "model-inf-bounds": model(
         "      slope: {bounds: [0, .inf]}\n", "      slope: {bounds: [0, 2]}\n"
     ),

@@ -158,3 +158,12 @@ def test_spec_objects_are_frozen() -> None:
     spec = ModelSpec.model_validate(_tiny())
     with pytest.raises(ValidationError):
         spec.model.name = "other"  # type: ignore[misc]
+
+
+def test_default_bounds_have_one_field_per_linkage_target_kind() -> None:
+    from mmm_toolkit.spec.model import LINKAGE_TARGET_KINDS, DefaultBounds, Kind
+
+    assert list(DefaultBounds.model_fields) == [k.value for k in LINKAGE_TARGET_KINDS]
+    bounds = DefaultBounds(goal=(-1.0, 1.0))
+    assert bounds.of(Kind.GOAL) == (-1.0, 1.0) and bounds.of(Kind.EMOTION) is None
+    assert bounds.of(Kind.INPUT) is None

@@ -94,3 +94,37 @@ def test_a_number_of_as_many_digits_as_the_hint_allows_is_read(tmp_path: Path) -
     [limit] = re.findall(r"at most (\d+) digits", str(caught.value))
     text = TINY_MODEL + "identification:\n  seed: " + "9" * int(limit) + "\n"
     assert _problems(text) == []
+
+
+def test_an_unknown_kind_in_default_bounds_is_located_and_the_suggested_kind_validates() -> None:
+    default = "    goal: [-0.5, 0.5]\n"
+    broken = TINY_MODEL.replace(default, default + "    emotions: [-0.5, 0.5]\n")
+    problem = _only(broken, "schema")
+    assert problem.location.line == TINY_MODEL.splitlines().index(default.rstrip()) + 2
+    assert "unknown kind 'emotions' in default_bounds" in problem.message
+    [suggested] = re.findall(r"did you mean '([^']+)'", problem.fix)
+    assert suggested == "emotion" and "pk, bias, belief, goal, emotion" in problem.fix
+    fixed = broken.replace("    emotions: [-0.5, 0.5]\n", "").replace(
+        "    emotion: [-0.5, 0.5]\n", f"    {suggested}: [-0.5, 0.5]\n"
+    )
+    assert _problems(fixed) == []
+
+
+def test_an_offset_without_bounds_is_told_to_take_its_own_not_default_bounds() -> None:
+    terms = "      terms: {goal.g: 1}\n"
+    broken = TINY_MODEL.replace(terms, terms + "      offset: estimate\n")
+    problem = _only(broken, "missing-bounds")
+    assert _quoted(problem.fix)[:2] == ["bounds: [low, high]", "offset"]
+    assert "or default bounds" not in problem.fix
+    fixed = broken.replace("offset: estimate", "offset: {bounds: [-1, 1]}")
+    assert _problems(fixed) == []
+
+
+def test_a_linkage_without_bounds_is_offered_default_bounds_of_its_target_kind() -> None:
+    broken = TINY_MODEL.replace("    goal: [-0.5, 0.5]\n", "")
+    problems = _problems(broken)
+    assert problems and {p.check for p in problems} == {"missing-bounds"}
+    for problem in problems:
+        assert problem.path[:2] == ("cognition", "linkages")
+        assert "default bounds for its target kind under cognition.default_bounds" in problem.fix
+    assert _problems(TINY_MODEL) == []
