@@ -35,6 +35,13 @@ class LoadedModel:
     def parameters(self) -> list[ParameterInfo]:
         return parameter_table(self.spec)
 
+    def base_parameter_ids(self) -> frozenset[str]:
+        """The parameter ids of the model without its variants (none when none are applied)."""
+        base = self.report.base_spec
+        if not self.variants or base is None:
+            return frozenset()
+        return frozenset(p.id for p in parameter_table(base))
+
     def compile(self) -> CompiledModel:
         """The flat-array form that simulation, identification and control evaluate."""
         return compile_model(self.spec, self.diagram(), self.variants)

@@ -20,8 +20,11 @@ from mmm_toolkit.errors import (
     InputUnreadableError,
     Location,
     ParameterError,
+    Problem,
+    Severity,
     describe,
     suggestion,
+    warn,
 )
 from mmm_toolkit.output import write_atomically, write_text_atomically
 from mmm_toolkit.spec.loader import Document, NodePath, load_document
@@ -29,7 +32,14 @@ from mmm_toolkit.spec.loader import Document, NodePath, load_document
 if TYPE_CHECKING:
     from mmm_toolkit.compile.model import CompiledModel
 
+#: Ids listed in one note before "and N more".
+_IDS_SHOWN = 5
 PARAMETER_FILE = "a parameter file (a mapping of parameter id: number)"
+#: The sections of a parameter file that hold values (a flat file has none).
+PARAMETER_SECTIONS = ("parameters", "thresholds")
+#: The section by which a simulated participant's ground truth (truth.yaml) is known: it keeps
+#: its record (seed, normalization, initial states, ...) beside the parameter sections.
+TRUTH_SECTION = "participant"
 
 
 @dataclass(frozen=True)
@@ -84,6 +94,7 @@ def read_parameters(path: str | Path) -> NumberFile:
     data = document.data
     if "parameters" not in data:
         return _numbers(document, data, (), "a parameter file")
+    _check_sections(document)
     values = _numbers(document, data["parameters"], ("parameters",), "'parameters'")
     if "thresholds" not in data:
         return values
@@ -95,6 +106,20 @@ def read_parameters(path: str | Path) -> NumberFile:
         {**values.values, **thresholds.values},
         {**values.locations, **thresholds.locations},
     )
+
+
+def _check_sections(document: Document) -> None:
+    """Every top-level key of a parameter file with sections is a known section (a ground
+    truth's record aside)."""
+    if TRUTH_SECTION in document.data:
+        return
+    for key in document.data:
+        if key not in PARAMETER_SECTIONS:
+            raise ParameterError(
+                f"{document.locate((key,))}: unknown section '{key}' in a parameter file"
+                f"{suggestion(str(key), PARAMETER_SECTIONS)}; the values go under "
+                "'parameters' and 'thresholds' (fix: move them there, or remove the section)"
+            )
 
 
 def read_parameter_file(path: str | Path) -> dict[str, float]:
@@ -130,13 +155,18 @@ def read_mapping_file(
 # --- numbers that must fit the model ---------------------------------------------------------
 
 
-def parameter_theta(model: CompiledModel, numbers: NumberFile) -> np.ndarray:
+def parameter_theta(
+    model: CompiledModel, numbers: NumberFile, base_ids: Collection[str] = ()
+) -> np.ndarray:
     """theta from a parameter file: every id known, every estimated one given, inside bounds.
 
+    `base_ids` are the parameters of the model without its variants: a file for the base
+    model is read under a variant that removes some of them, which are ignored with a note.
     A value outside the model's bounds is an error, not a warning: the bounds are the values
     the researcher admits, so such a file is for another version of the model or mistyped.
     """
     known = {p.id: p for p in model.parameters}
+    numbers = _without_removed(model, numbers, set(base_ids) - set(known))
     for key in numbers.values:
         if key not in known:
             raise ParameterError(
@@ -159,6 +189,29 @@ def parameter_theta(model: CompiledModel, numbers: NumberFile) -> np.ndarray:
                 "the bounds in the model"
             )
     return model.parameter_vector(numbers.values)
+
+
+def _without_removed(model: CompiledModel, numbers: NumberFile, removed: set[str]) -> NumberFile:
+    """`numbers` without the ids the model's variants removed, and a note naming them."""
+    ignored = [key for key in numbers.values if key in removed]
+    if not ignored:
+        return numbers
+    variants = ", ".join(model.variant_names)
+    shown = ", ".join(f"'{key}'" for key in ignored[:_IDS_SHOWN])
+    more = f" and {len(ignored) - _IDS_SHOWN} more" if len(ignored) > _IDS_SHOWN else ""
+    warn(
+        Problem(
+            Severity.WARNING,
+            "params.removed-by-variant",
+            numbers.where(ignored[0]),
+            f"{len(ignored)} parameter(s) of the base model are not in the model with "
+            f"variant(s) {variants} and are ignored: {shown}{more}",
+            "remove them from the file, or write a file for the variant(s) with `mmm params "
+            f"MODEL {' '.join(f'--variant {v}' for v in model.variant_names)} --template`",
+        )
+    )
+    kept = {k: v for k, v in numbers.values.items() if k not in removed}
+    return NumberFile(numbers.source, kept, {k: numbers.locations[k] for k in kept})
 
 
 def check_ids(numbers: NumberFile, allowed: Collection[str], what: str) -> None:

@@ -62,12 +62,17 @@ def run_check(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> StabilityReport:
     from mmm_toolkit.api import load_model
     from mmm_toolkit.control.stability import analyse
-    from mmm_toolkit.files import read_mapping_file, read_parameter_file, read_range_file
+    from mmm_toolkit.files import (
+        parameter_theta,
+        read_mapping_file,
+        read_parameters,
+        read_range_file,
+    )
     from mmm_toolkit.simulate import input_ids
 
     loaded = load_model(args.file, args.variant)
     model = loaded.compile()
-    theta = model.parameter_vector(read_parameter_file(args.params))
+    theta = parameter_theta(model, read_parameters(args.params), loaded.base_parameter_ids())
     normalization = (
         input_ids(
             model, read_mapping_file(args.normalization, "a normalization", ("normalization",))

@@ -78,7 +78,9 @@ def run_simulate(args: argparse.Namespace) -> int:
     loaded = load_model(args.file, args.variant)
     model = loaded.compile()
     theta = (
-        model.nominal if args.use_initial else parameter_theta(model, read_parameters(args.params))
+        model.nominal
+        if args.use_initial
+        else parameter_theta(model, read_parameters(args.params), loaded.base_parameter_ids())
     )
     table = read_table(args.inputs, "an inputs table")
     lines = None

@@ -21,6 +21,8 @@ class ValidationReport:
     variants: tuple[str, ...]
     spec: ModelSpec | None
     problems: tuple[Problem, ...]
+    #: the spec without the variants (the base model), when its schema passed
+    base_spec: ModelSpec | None = None
 
     @property
     def errors(self) -> list[Problem]:
@@ -69,7 +71,7 @@ def validate_document(
     unique = list(dict.fromkeys(problems))
     unique.sort(key=_order)
     clean = spec if not any(p.severity is Severity.ERROR for p in unique) else None
-    return ValidationReport(document.source, tuple(variants), clean, tuple(unique))
+    return ValidationReport(document.source, tuple(variants), clean, tuple(unique), base.spec)
 
 
 def _declared_variants(base: SchemaResult) -> list[str]:

@@ -283,6 +283,7 @@ CORPUS: dict[str, Build] = {
         "params", PARAMETERS.replace('threshold": 0.5', 'threshold": 5'), "8"
     ),
     "params-a-list": simulate("params", "- 1\n- 2\n"),
+    "params-unknown-section": simulate("params", "parameters:\n  a: 1\nthreshold:\n  b: 1\n", "3"),
     "params-empty": simulate("params", ""),
     "params-huge-string": simulate("params", PARAMETERS + f"{'k' * 300_000}: 1\n", "9"),
     "initial-state-nan": simulate("initial-state", "belief.x: .nan\n", "1"),
@@ -377,7 +378,21 @@ def declared_simulate(inputs: str, place: str) -> Build:
         table = _write(folder, "in.csv", inputs)
         argv = ["simulate", str(model_path), "--params", str(_write(folder, "p.yaml", PARAMETERS))]
         argv += ["--inputs", str(table), "-o", str(folder / "out.csv")]
-        return Case(argv, f"{table}:{place}")
+        return Case(argv, f"{table}:{place}", "column '")
+
+    return build
+
+
+def base_parameters_under_variant(place: str) -> Build:
+    """`mmm simulate --variant v` with the parameter file of the base model (v removes one)."""
+
+    def build(folder: Path) -> Case:
+        variant = "variants:\n  v:\n    remove: [goal.g <- constant.c]\n"
+        model_path = _write(folder, "model.yaml", TINY_MODEL + variant)
+        params = _write(folder, "p.yaml", PARAMETERS)
+        argv = ["simulate", str(model_path), "--variant", "v", "--params", str(params)]
+        argv += ["--inputs", str(_write(folder, "in.csv", INPUTS)), "-o", str(folder / "o.csv")]
+        return Case(argv, f"{params}:{place}", "'goal.g <- constant.c'")
 
     return build
 
@@ -388,7 +403,8 @@ def declared_data(tidy: str, place: str) -> Build:
     def build(folder: Path) -> Case:
         model_path = _write(folder, "model.yaml", DECLARED_MODEL)
         table = _write(folder, "tidy.csv", tidy)
-        return Case(["data", "check", str(table), "--model", str(model_path)], f"{table}:{place}")
+        argv = ["data", "check", str(table), "--model", str(model_path)]
+        return Case(argv, f"{table}:{place}", "column '")
 
     return build
 
@@ -405,6 +421,7 @@ WARNED: dict[str, Build] = {
     "tidy-outside-range": declared_data(TIDY_DECLARED.replace("end,2,2,", "end,2,-4,"), "3"),
     "tidy-boolean-not-0-or-1": declared_data(TIDY_DECLARED.replace("yes", "3"), "2"),
     "tidy-former-episode-column": data(TIDY.replace(",episode,", ",puzzle,"), "1"),
+    "params-of-the-base-model-under-a-variant": base_parameters_under_variant("7:1"),
 }
 
 
@@ -418,7 +435,7 @@ def test_a_suspicious_input_is_read_with_one_located_warning(
     warned = [line for line in (out + err).splitlines() if "warning [" in line]
     assert len(warned) == 1, out + err
     assert case.place + ": warning [" in warned[0] and "(fix: " in warned[0]
-    assert "column '" in warned[0]
+    assert case.file in warned[0]
 
 
 def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:

@@ -81,3 +81,81 @@ def test_params_and_use_initial_exclude_each_other(
     assert "not allowed with argument" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(argv)
+
+
+def _shipped_inputs(tmp_path: Path) -> Path:
+    """The inputs of a simulated participant's session 1 (the shipped model's inputs)."""
+    cohort = tmp_path / "cohort"
+    argv = ["simulate-cohort", str(SHIPPED_MODEL), "--participants", "1", "--seed", "4"]
+    assert main([*argv, "-o", str(cohort)]) == 0
+    (participant,) = [p for p in cohort.iterdir() if p.is_dir()]
+    return participant / "sessions.csv"
+
+
+def test_a_base_model_file_is_read_under_a_variant_that_removes_parameters(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    base = tmp_path / "base.yaml"
+    variant = tmp_path / "variant.yaml"
+    assert main(["params", str(SHIPPED_MODEL), "--template", "-o", str(base)]) == 0
+    assert main(["params", str(SHIPPED_MODEL), "--variant", "simplified", "--template",
+                 "-o", str(variant)]) == 0  # fmt: skip
+    ids = {}
+    for name, path in (("base", base), ("variant", variant)):
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        ids[name] = {**data["parameters"], **data["thresholds"]}
+    removed = set(ids["base"]) - set(ids["variant"])
+    assert len(removed) == 10  # 40 estimated in the base model, 30 with `simplified`
+    inputs = _shipped_inputs(tmp_path)
+    capsys.readouterr()
+    outputs = []
+    for path in (base, variant):
+        out = tmp_path / f"{path.stem}.csv"
+        argv = ["simulate", str(SHIPPED_MODEL), "--variant", "simplified", "--params", str(path)]
+        assert main([*argv, "--inputs", str(inputs), "--session", "1", "-o", str(out)]) == 0
+        outputs.append(out.read_text(encoding="utf-8"))
+    err = capsys.readouterr().err
+    [note] = [line for line in err.splitlines() if "params.removed-by-variant" in line]
+    assert note.startswith(f"mmm simulate: {base}:") and "10 parameter(s)" in note
+    shown = {text for text in removed if f"'{text}'" in note}
+    assert len(shown) == 5 and "and 5 more" in note
+    assert outputs[0] == outputs[1]  # the ignored values change nothing
+
+
+def test_an_id_of_no_version_of_the_model_is_still_an_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    base = tmp_path / "base.yaml"
+    assert main(["params", str(SHIPPED_MODEL), "--template", "-o", str(base)]) == 0
+    base.write_text(base.read_text() + '  "goal.nothing <- emotion.bored": 0.1\n')
+    inputs = _shipped_inputs(tmp_path)
+    argv = ["simulate", str(SHIPPED_MODEL), "--variant", "simplified", "--params", str(base)]
+    assert (
+        main([*argv, "--inputs", str(inputs), "--session", "1", "-o", str(tmp_path / "o.csv")]) == 1
+    )
+    assert "'goal.nothing <- emotion.bored' is not a parameter" in capsys.readouterr().err
+
+
+def test_a_ground_truth_is_a_parameter_file_with_its_record_beside(tmp_path: Path) -> None:
+    from mmm_toolkit.files import TRUTH_SECTION, read_parameters
+
+    truth = _shipped_inputs(tmp_path).parent / "truth.yaml"
+    data = yaml.safe_load(truth.read_text(encoding="utf-8"))
+    assert TRUTH_SECTION in data and "normalization" in data
+    assert read_parameters(truth).values == {**data["parameters"], **data["thresholds"]}
+
+
+@pytest.mark.parametrize(("section", "hint"), [("threshold", "'thresholds'"), ("extra", "")])
+def test_an_unknown_section_is_a_located_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], section: str, hint: str
+) -> None:
+    from mmm_toolkit.errors import ParameterError
+    from mmm_toolkit.files import read_parameters
+
+    path = tmp_path / "p.yaml"
+    path.write_text(f"parameters:\n  a: 1\n{section}:\n  b: 2\n", encoding="utf-8")
+    with pytest.raises(ParameterError) as raised:
+        read_parameters(path)
+    message = str(raised.value)
+    assert message.startswith(f"{path}:3:1: unknown section '{section}'")
+    assert (f"did you mean {hint}?" in message) == bool(hint) and "fix:" in message

@@ -59,7 +59,7 @@ def test_inputs_that_reach_an_unstable_mode_are_exit_1(
     ("which", "content", "message"),
     [
         ("params", None, "no such file"),
-        ("params", "nope.id: 1\n", "unknown parameter id"),
+        ("params", "nope.id: 1\n", "'nope.id' is not a parameter of model"),
         ("ranges", "x: [1]\n", "must be [low, high]"),
         ("ranges", "y: [0, 1]\n", "unknown input"),
         ("model", "mmm: 1\n", "model"),
