@@ -510,3 +510,42 @@ def test_ctrl_c_in_a_real_terminal_keeps_the_answered_rows(tmp_path: Path) -> No
     assert _errors(rows) == []
     meta = yaml.safe_load(out.with_name("live.csv.meta.yaml").read_text())
     assert meta["runs"][0]["ended"] == "interrupted" and meta["runs"][0]["seed"] == 3
+
+
+# --- every opponent move is announced ----------------------------------------------------------
+
+
+def _boards(screen: str) -> list[str]:
+    """The line said just before each drawing of the board (framed by its file letters, above
+    and below), without the prompt it may follow."""
+    lines = screen.splitlines()
+    frames = [i for i, line in enumerate(lines) if line.strip() == "a b c d e f g h"]
+    return [lines[i - 1].removeprefix("move> ") for i in frames[::2]]
+
+
+def test_every_drawing_of_the_board_names_the_opponent_move_before_it(tmp_path: Path) -> None:
+    # The fork (moves f7e6 f4g6 h8g8 g6e7): Black's set-up f7xe6 is fxe6, Black's reply to
+    # Ng6+ is the king's Kg8; the board is drawn after the reply and again after the mid page.
+    script = [Typed("Ng6+", 8), *SEVEN, Typed("board", 2), Typed(INTERRUPT)]
+    played = play(tmp_path, script, EPISODES)
+    before = _boards(played.screen)
+    assert before == [
+        "Black played fxe6.",
+        "Black played Kg8.",
+        "Black played Kg8.",
+        "Black played Kg8.",
+    ]
+
+
+def test_the_opponent_move_of_a_board(tmp_path: Path) -> None:
+    import chess
+
+    from mmm_toolkit.contexts.chess.terminal import opponent_move
+
+    board = chess.Board()
+    assert opponent_move(board, chess.WHITE) is None  # nothing played yet
+    board.push_san("e4")
+    assert opponent_move(board, chess.BLACK) == "e4"
+    assert opponent_move(board, chess.WHITE) is None  # the player's own move
+    board.push_san("Nf6")
+    assert opponent_move(board, chess.WHITE) == "Nf6"

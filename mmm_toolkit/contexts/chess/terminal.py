@@ -349,6 +349,15 @@ class RowWriter:
         self._file.close()
 
 
+def opponent_move(board: chess.Board, player: chess.Color) -> str | None:
+    """The last move on `board` in SAN when the opponent of `player` made it, else None."""
+    if board.turn != player or not board.move_stack:
+        return None
+    before = board.copy()
+    move = before.pop()
+    return before.san(move)
+
+
 def _cell(value: object) -> str:
     if isinstance(value, float):
         return "" if math.isnan(value) else repr(value)
@@ -550,11 +559,6 @@ class ChessSession:
         self._console.say("")
         of = f" of {total}" if self.settings.policy is None else ""
         self._console.say(f"=== Puzzle {run.counter + 1}{of} (level {run.episode.difficulty}) ===")
-        setup = run.puzzle.board_at(0)
-        opponent = color_name(setup.turn)
-        self._console.say(
-            f"{opponent} played {setup.san(chess.Move.from_uci(run.puzzle.moves[0]))}."
-        )
         self._show_board(run)
         while not run.progress.solved:
             command = self._next_line(run).strip()
@@ -566,7 +570,12 @@ class ChessSession:
         self._end(run, skipped=False)
 
     def _show_board(self, run: PuzzleRun) -> None:
-        self._console.say(render_board(run.progress.board, run.color, self.settings.unicode))
+        """The position, after the opponent's last move (every drawing says which it was)."""
+        board = run.progress.board
+        last = opponent_move(board, run.color)
+        if last is not None:
+            self._console.say(f"{color_name(not run.color)} played {last}.")
+        self._console.say(render_board(board, run.color, self.settings.unicode))
         self._console.say(
             f"You play {color_name(run.color)}. {color_name(run.progress.board.turn)} to move."
         )
