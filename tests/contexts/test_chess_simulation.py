@@ -100,6 +100,19 @@ def _play(
 # --- the performance model -------------------------------------------------------------------
 
 
+@pytest.mark.parametrize(
+    ("u", "count"),
+    # Poisson(2) by hand: P(K <= k) = e^-2 (1, 3, 5, 19/3) = 0.1353, 0.4060, 0.6767, 0.8571.
+    [(0.0, 0), (0.1, 0), (0.1354, 1), (0.2, 1), (0.406, 1), (0.4061, 2), (0.5, 2), (0.7, 3)],
+)
+def test_poisson_quantile_is_the_smallest_count_reaching_u(u: float, count: int) -> None:
+    assert poisson_quantile(u, 2.0) == count
+
+
+def test_poisson_quantile_at_rate_zero_is_zero() -> None:
+    assert [poisson_quantile(u, 0.0) for u in (0.0, 0.5, 0.999999)] == [0, 0, 0]
+
+
 def test_poisson_quantile_is_poisson() -> None:
     rng = np.random.default_rng(0)
     for rate in (0.3, 1.5, 4.0):

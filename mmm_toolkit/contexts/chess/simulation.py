@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 
 import numpy as np
+from scipy.stats import poisson
 
 from mmm_toolkit.contexts.chess.study_import import HALF_MOVES_BY_LEVEL, regular_mid_moves
 from mmm_toolkit.control.policies import RewardDecision
@@ -95,17 +96,12 @@ def _clipped(state: Mapping[str, float], variable_id: str) -> float:
 
 
 def poisson_quantile(u: float, rate: float) -> int:
-    """The Poisson(rate) count at cumulative probability u (inverse transform sampling).
+    """The Poisson(rate) count at cumulative probability u (inverse transform sampling): the
+    smallest k with P(K <= k) >= u.
 
     One uniform per count keeps a count monotone in the rate for a fixed u.
     """
-    k, term = 0, math.exp(-rate)
-    total = term
-    while u > total and k < 1000:
-        k += 1
-        term *= rate / k
-        total += term
-    return k
+    return max(int(poisson.ppf(u, rate)), 0)  # ppf(0) is -1, below the support
 
 
 @dataclass(frozen=True)
