@@ -97,12 +97,17 @@ def test_tidy_booleans_as_words_are_read_and_others_located() -> None:
     assert "column 'input.flag'" in problem.message and "yes/no" in problem.fix
 
 
+def _dataset_file(tmp_path: Path, x: list[float]) -> Path:
+    path = tmp_path / "t.csv"
+    _tidy(["yes", "no", "no"], x).to_csv(path, index=False)
+    return path
+
+
 def test_a_fit_dataset_warns_of_values_off_their_declaration(
     declared: Path, tmp_path: Path
 ) -> None:
     loaded = load_model(declared)
-    path = tmp_path / "t.csv"
-    _tidy(["yes", "no", "no"], [1.0, 2.0, 20.0]).to_csv(path, index=False)
+    path = _dataset_file(tmp_path, [1.0, 2.0, 20.0])
     with pytest.warns(MMMWarning) as found:
         dataset = load_dataset(loaded.compile(), loaded.spec, [path])
     [warning] = found
@@ -114,8 +119,7 @@ def test_a_fit_dataset_inside_its_declarations_does_not_warn(
     declared: Path, tmp_path: Path
 ) -> None:
     loaded = load_model(declared)
-    path = tmp_path / "t.csv"
-    _tidy(["yes", "no", "no"], [1.0, 2.0, 3.0]).to_csv(path, index=False)
+    path = _dataset_file(tmp_path, [1.0, 2.0, 3.0])
     with warnings.catch_warnings():
         warnings.simplefilter("error", MMMWarning)
         load_dataset(loaded.compile(), loaded.spec, [path])
