@@ -120,9 +120,8 @@ def perceive(
         if flag >= 0:
             captured &= np.nan_to_num(raw[..., flag]) != 0
         perceived[..., column] = _hold_last(raw[..., column], captured)
-    missing = np.argwhere(np.isnan(perceived.reshape(-1, perceived.shape[-1])))
-    if missing.size:
-        row, column = missing[0]
+    if np.isnan(perceived).any():
+        row, column = np.argwhere(np.isnan(perceived.reshape(-1, perceived.shape[-1])))[0]
         raise DataError(
             f"input '{table.ids[column]}' is missing or not a number at row {row + 1} of the "
             "inputs; only keep_last inputs may have gaps (fix: fill it in, as a number; a "
