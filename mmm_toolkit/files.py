@@ -20,8 +20,11 @@ from mmm_toolkit.errors import (
     InputUnreadableError,
     Location,
     ParameterError,
+    Problem,
+    Severity,
     describe,
     suggestion,
+    warn,
 )
 from mmm_toolkit.output import write_atomically, write_text_atomically
 from mmm_toolkit.spec.loader import Document, NodePath, load_document
@@ -29,7 +32,14 @@ from mmm_toolkit.spec.loader import Document, NodePath, load_document
 if TYPE_CHECKING:
     from mmm_toolkit.compile.model import CompiledModel
 
+#: Ids listed in one note before "and N more".
+_IDS_SHOWN = 5
 PARAMETER_FILE = "a parameter file (a mapping of parameter id: number)"
+#: The sections of a parameter file that hold values (a flat file has none).
+PARAMETER_SECTIONS = ("parameters", "thresholds")
+#: The section by which a simulated participant's ground truth (truth.yaml) is known: it keeps
+#: its record (seed, normalization, initial states, ...) beside the parameter sections.
+TRUTH_SECTION = "participant"
 
 
 @dataclass(frozen=True)
@@ -84,6 +94,7 @@ def read_parameters(path: str | Path) -> NumberFile:
     data = document.data
     if "parameters" not in data:
         return _numbers(document, data, (), "a parameter file")
+    _check_sections(document)
     values = _numbers(document, data["parameters"], ("parameters",), "'parameters'")
     if "thresholds" not in data:
         return values
@@ -95,6 +106,20 @@ def read_parameters(path: str | Path) -> NumberFile:
         {**values.values, **thresholds.values},
         {**values.locations, **thresholds.locations},
     )
+
+
+def _check_sections(document: Document) -> None:
+    """Every top-level key of a parameter file with sections is a known section (a ground
+    truth's record aside)."""
+    if TRUTH_SECTION in document.data:
+        return
+    for key in document.data:
+        if key not in PARAMETER_SECTIONS:
+            raise ParameterError(
+                f"{document.locate((key,))}: unknown section '{key}' in a parameter file"
+                f"{suggestion(str(key), PARAMETER_SECTIONS)}; the values go under "
+                "'parameters' and 'thresholds' (fix: move them there, or remove the section)"
+            )
 
 
 def read_parameter_file(path: str | Path) -> dict[str, float]:
@@ -130,13 +155,18 @@ def read_mapping_file(
 # --- numbers that must fit the model ---------------------------------------------------------
 
 
-def parameter_theta(model: CompiledModel, numbers: NumberFile) -> np.ndarray:
+def parameter_theta(
+    model: CompiledModel, numbers: NumberFile, base_ids: Collection[str] = ()
+) -> np.ndarray:
     """theta from a parameter file: every id known, every estimated one given, inside bounds.
 
+    `base_ids` are the parameters of the model without its variants: a file for the base
+    model is read under a variant that removes some of them, which are ignored with a note.
     A value outside the model's bounds is an error, not a warning: the bounds are the values
     the researcher admits, so such a file is for another version of the model or mistyped.
     """
     known = {p.id: p for p in model.parameters}
+    numbers = _without_removed(model, numbers, set(base_ids) - set(known))
     for key in numbers.values:
         if key not in known:
             raise ParameterError(
@@ -159,6 +189,29 @@ def parameter_theta(model: CompiledModel, numbers: NumberFile) -> np.ndarray:
                 "the bounds in the model"
             )
     return model.parameter_vector(numbers.values)
+
+
+def _without_removed(model: CompiledModel, numbers: NumberFile, removed: set[str]) -> NumberFile:
+    """`numbers` without the ids the model's variants removed, and a note naming them."""
+    ignored = [key for key in numbers.values if key in removed]
+    if not ignored:
+        return numbers
+    variants = ", ".join(model.variant_names)
+    shown = ", ".join(f"'{key}'" for key in ignored[:_IDS_SHOWN])
+    more = f" and {len(ignored) - _IDS_SHOWN} more" if len(ignored) > _IDS_SHOWN else ""
+    warn(
+        Problem(
+            Severity.WARNING,
+            "params.removed-by-variant",
+            numbers.where(ignored[0]),
+            f"{len(ignored)} parameter(s) of the base model are not in the model with "
+            f"variant(s) {variants} and are ignored: {shown}{more}",
+            "remove them from the file, or write a file for the variant(s) with `mmm params "
+            f"MODEL {' '.join(f'--variant {v}' for v in model.variant_names)} --template`",
+        )
+    )
+    kept = {k: v for k, v in numbers.values.items() if k not in removed}
+    return NumberFile(numbers.source, kept, {k: numbers.locations[k] for k in kept})
 
 
 def check_ids(numbers: NumberFile, allowed: Collection[str], what: str) -> None:
@@ -267,36 +320,40 @@ def read_frame(
         raise InputUnreadableError(f"{source}: not readable ({first}); {expected}") from None
 
 
-def _numbers_of(column: pd.Series) -> pd.Series:
-    """A column as float64 (vectorized): `true`/`false` in any case are 1 and 0, other text
-    that is not a number NaN."""
+#: Words a table cell may hold for a boolean (any case, around spaces ignored): 1 or 0.
+BOOLEAN_WORDS = {"true": 1.0, "yes": 1.0, "false": 0.0, "no": 0.0}
+#: How a fix names what a number cell may hold.
+NUMBER_CELL = "a number (decimal point '.'; a boolean as 0/1, true/false or yes/no)"
+
+
+def cell_numbers(column: pd.Series) -> pd.Series:
+    """A column as float64 (vectorized): the BOOLEAN_WORDS as 1 and 0, other text that is not
+    a number NaN."""
     if pd.api.types.is_bool_dtype(column) or pd.api.types.is_numeric_dtype(column):
         return column.astype("float64")
-    text = column.astype("string").str.strip().str.lower()
-    flag = text.isin(["true", "false"]).fillna(False).astype(bool)
-    numbers = pd.to_numeric(
-        column.where(~flag, (text == "true").astype("float64")), errors="coerce"
-    )
+    words = column.astype("string").str.strip().str.lower().map(BOOLEAN_WORDS)
+    numbers = pd.to_numeric(column.where(words.isna(), words), errors="coerce")
     return numbers.astype("float64")
 
 
 def _numeric(values: pd.DataFrame, source: str, lines: Sequence[int]) -> pd.DataFrame:
     """The cells as numbers; text that is not one, or a number that is not finite, is located.
 
-    Empty cells stay NaN; `true`/`false` (any case) are 1 and 0.
+    Empty cells stay NaN; the BOOLEAN_WORDS are 1 and 0.
     """
-    numeric = pd.DataFrame({name: _numbers_of(values[name]) for name in values.columns})
+    numeric = pd.DataFrame({name: cell_numbers(values[name]) for name in values.columns})
     bad = (numeric.isna() & values.notna()) | np.isinf(numeric)
     if bad.to_numpy().any():
         row, column = np.argwhere(bad.to_numpy())[0]
         raise DataError(
             f"{source}:{lines[row]}: column '{values.columns[column]}' holds "
-            f"{describe(values.iat[row, column])}, not a finite number"
+            f"{describe(values.iat[row, column])}, not a finite number (fix: write "
+            f"{NUMBER_CELL}, or leave the cell empty if unknown)"
         )
     return numeric
 
 
-def _row_lines(table: pd.DataFrame) -> list[int]:
+def row_lines(table: pd.DataFrame) -> list[int]:
     """The line of each row in a CSV file read whole: the header is line 1."""
     return [int(i) + 2 for i in range(len(table))]
 
@@ -312,7 +369,7 @@ def step_rows(
     Empty cells impose nothing; a row with no value is no reset. `columns`, when given, are
     the only value columns allowed.
     """
-    lines = _row_lines(table)
+    lines = row_lines(table)
     values = table.drop(columns=["step"]) if "step" in table.columns else table
     for name in values.columns:
         if columns is not None and str(name) not in columns:
@@ -353,7 +410,7 @@ def check_inputs(
     `lines` are the file lines of the rows (default: the rows of a whole CSV file). Only
     keep_last inputs may have empty cells (perceptual access holds the last captured value).
     """
-    lines = _row_lines(table) if lines is None else lines
+    lines = row_lines(table) if lines is None else lines
     if table.empty:
         raise DataError(f"{source}: the table has no rows; give one row per step")
     table_inputs = model.inputs

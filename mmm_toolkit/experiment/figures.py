@@ -42,9 +42,9 @@ def paired_costs(costs: Mapping[str, Sequence[float]], labels: Sequence[str], pa
 
 
 def variable_means(
-    means: Mapping[str, Mapping[str, float]], paper: Mapping[str, tuple[float, float]], path: Path
+    means: Mapping[str, Mapping[str, float]], published: Mapping[str, tuple[float, float]], path: Path
 ) -> Path:
-    """The mean of each reported variable per arm (bars), the paper's MBC and RBC (markers)."""
+    """The mean of each reported variable per arm (bars), the published MBC and RBC (markers)."""
     variables = list(next(iter(means.values())))
     figure = new_figure(8.0, 4.2)
     axes = figure.subplots()
@@ -53,7 +53,7 @@ def variable_means(
     for k, (arm, values) in enumerate(means.items()):
         heights = [values[v] for v in variables]
         axes.bar(x + k * width, heights, width, label=arm, color=_color(arm))
-    for v, (mbc, rbc) in paper.items():
+    for v, (mbc, rbc) in published.items():
         if v in variables:
             i = variables.index(v)
             axes.plot(i, mbc, marker="v", color="navy", linestyle="none")
@@ -61,7 +61,7 @@ def variable_means(
     axes.axhline(0, color="black", linewidth=0.5)
     axes.set_xticks(x + 0.4 - width / 2, [v.split(".", 1)[1] for v in variables])
     axes.set_ylabel("mean over participants, clipped to [-1, 1]")
-    axes.set_title("triangles: the paper's Table 4 (people), MBC and RBC")
+    axes.set_title("triangles: the published Table 4, MBC and RBC")
     axes.legend(loc="best", fontsize="small")
     return save_png(figure, path)
 

@@ -1,7 +1,7 @@
-"""DIR/report.md of an experiment, with its figures: the paper's Tables 2-4 beside ours.
+"""DIR/report.md of an experiment, with its figures: the published Tables 2-4 beside ours.
 
 Everything comes from summary.json's content and the session files of the participants'
-folders; the paper's values are those of its ten people in the Nao chess study.
+folders; the published values are the context's (:mod:`mmm_toolkit.experiment.published`).
 """
 
 from __future__ import annotations
@@ -14,23 +14,12 @@ import pandas as pd
 
 from mmm_toolkit.experiment import figures
 from mmm_toolkit.experiment.design import MBC, RULE
-from mmm_toolkit.experiment.summary import COST, PAPER_TABLE_4
+from mmm_toolkit.experiment.published import PublishedResults, published_results
+from mmm_toolkit.experiment.summary import COST
 from mmm_toolkit.markdown import number, table
 from mmm_toolkit.output import write_text_atomically
 
 REPORT_FILE, FIGURES_FOLDER = "report.md", "figures"
-#: The paper's Table 2 (MSE; rows: training/test x different update frequencies no/yes) and
-#: Table 3 (% of parameters identified by Algorithm 1), per strategy conventional, A, B.
-PAPER_TABLE_2 = {
-    "training, same frequency": (0.063, 0.064, 0.065),
-    "training, different frequencies": (0.053, 0.053, 0.053),
-    "test, same frequency": (0.075, 0.075, 0.082),
-    "test, different frequencies": (0.067, 0.067, 0.067),
-}
-PAPER_TABLE_3 = {
-    "same frequency": (59.44, 76.94, 80.56),
-    "different frequencies": (73.61, 96.39, 97.78),
-}
 TRAJECTORY_PARTICIPANTS = 2
 
 
@@ -38,11 +27,12 @@ def write_report(summary: Mapping[str, Any], directory: Path) -> Path:
     """report.md and its PNGs (DIR/figures/) of the experiment whose summary is given."""
     folder = directory / FIGURES_FOLDER
     folder.mkdir(parents=True, exist_ok=True)
+    published = published_results(summary["context"])
     lines = [
         *_header(summary),
-        *_table4(summary, folder),
+        *_table4(summary, published, folder),
         *_oracles(summary, folder),
-        *_identification(summary),
+        *_identification(summary, published),
         *_stability(summary),
         *_trajectories(summary, directory, folder),
         *_participants(summary),
@@ -102,29 +92,37 @@ def _label(variable: str) -> str:
     return "J (true cost)" if variable == COST else variable
 
 
-def _table4(summary: Mapping[str, Any], folder: Path) -> list[str]:
+def _table4(
+    summary: Mapping[str, Any], published: PublishedResults | None, folder: Path
+) -> list[str]:
+    theirs = published.session_three if published else {}
     rows = []
     for variable, c in summary["variables"].items():
-        paper = PAPER_TABLE_4.get(variable)
         ours = [number(c["mbc_mean"], 3), number(c["rule_mean"], 3), _pct(c["difference_pct"])]
-        theirs = [number(v, 3) for v in paper[:3]] + [_p(paper[3])] if paper else ["-"] * 4
-        rows.append([_label(variable), *ours, _p(c["p_value"]), c["lower_for"], *theirs])
+        row = [_label(variable), *ours, _p(c["p_value"]), c["lower_for"]]
+        if published:
+            t = theirs.get(variable)
+            row += [number(t.mbc, 3), number(t.rule, 3), _pct(t.difference_pct),
+                    _p(t.p_value)] if t else ["-"] * 4  # fmt: skip
+        rows.append(row)
     header = ["Variable", "MBC", "RBC", "Diff. (%)", "p", "lower with MBC"]
-    header += ["paper MBC", "paper RBC", "paper Diff. (%)", "paper p"]
+    if published:
+        header += ["published MBC", "published RBC", "published Diff. (%)", "published p"]
     arms = summary["arms"]
     n = len(summary["participants"])
     means = {
         arm: {v: c[f"{arm}_mean"] for v, c in summary["variables"].items() if v != COST}
         for arm in (MBC, RULE)
     }
-    people = {v: (t[0], t[1]) for v, t in PAPER_TABLE_4.items()}
+    people = {v: (t.mbc, t.rule) for v, t in theirs.items()}
     bars = figures.variable_means(means, people, folder / "table4.png")
+    source = f" Published: {published.source}." if published else ""
     return [
-        "## Session 3: the controller against the rule-based robot (the paper's Table 4)",
+        "## Session 3: the controller against the rule-based robot (Table 4)",
         "",
         "Diff. (%) = (RBC - MBC) / 2 x 100, the difference as a share of the [-1, 1] range "
         "(positive: lower with the controller); p: paired t-test over participants; "
-        f"lower with MBC: participants of {n}.",
+        f"lower with MBC: participants of {n}.{source}",
         "",
         *table(header, rows),
         "",
@@ -186,7 +184,7 @@ def _costs(summary: Mapping[str, Any]) -> list[dict[str, Any]]:
     return [{"participant": p["participant"], "J": p["J_per_arm"]} for p in summary["participants"]]
 
 
-def _identification(summary: Mapping[str, Any]) -> list[str]:
+def _identification(summary: Mapping[str, Any], published: PublishedResults | None) -> list[str]:
     ident = summary["identification"]
     strategies = ident["strategies"]
     ours = [("B + simplification", ident["train_mse_mean"], ident["test_mse_mean"])]
@@ -194,12 +192,14 @@ def _identification(summary: Mapping[str, Any]) -> list[str]:
         (f"{s} (no simplification)", v["train_mse"], v["test_mse"]) for s, v in strategies.items()
     ]
     mse_rows = [[name, number(train, 3), number(test, 3)] for name, train, test in ours]
-    paper2 = [[k, *(number(v, 3) for v in values)] for k, values in PAPER_TABLE_2.items()]
+    mse = published.mse if published else {}
+    paper2 = [[k, *(number(v, 3) for v in values)] for k, values in mse.items()]
     shares = [["B + simplification", _pct(100 * ident["share_identified_mean"]),
                _pct(100 * ident["share_algorithm1_mean"])]]  # fmt: skip
     shares += [[f"{s} (no simplification)", _pct(100 * v["share_identified"]),
                 _pct(100 * v["share_algorithm1"])] for s, v in strategies.items()]  # fmt: skip
-    paper3 = [[k, *(_pct(v) for v in values)] for k, values in PAPER_TABLE_3.items()]
+    identified = published.identified_pct if published else {}
+    paper3 = [[k, *(_pct(v) for v in values)] for k, values in identified.items()]
     more = (
         ""
         if strategies
@@ -208,23 +208,21 @@ def _identification(summary: Mapping[str, Any]) -> list[str]:
         )
     )
     return [
-        "## Identification (the paper's Tables 2 and 3)",
+        "## Identification (Tables 2 and 3)",
         "",
         "Mean over participants; MSE over every measured state and data point of the "
         f"training and the test points (the paper's split).{more}",
         "",
         *table(["ours", "training MSE", "test MSE"], mse_rows),
         "",
-        *table(["paper", "conventional", "A", "B"], paper2),
-        "",
+        *([*table(["published", "conventional", "A", "B"], paper2), ""] if paper2 else []),
         "Share of the input model's parameters identified: ours with the honest verdict "
         "(structurally identifiable, |estimate| > 2 SE, near-best starts agree) and with the "
-        "authors' Algorithm 1, beside the paper's Table 3 (Algorithm 1).",
+        "authors' Algorithm 1, beside the published Table 3 (Algorithm 1).",
         "",
         *table(["ours", "identified (%)", "Algorithm 1 (%)"], shares),
         "",
-        *table(["paper", "conventional", "A", "B"], paper3),
-        "",
+        *([*table(["published", "conventional", "A", "B"], paper3), ""] if paper3 else []),
         f"Against the known truth: test MSE / the truth's own test MSE median "
         f"{number(ident['test_ratio_median'], 3)} (max {number(ident['test_ratio_max'], 3)}; "
         f"on the answers whose true value lies inside the scale "

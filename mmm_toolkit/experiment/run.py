@@ -95,6 +95,7 @@ def run_experiment(
         "model": design.model,
         "variants": list(design.variants),
         "seed": design.seed,
+        "context": cohort.context,
         "parameter_draw": cohort.rule.draw,
         "participant_seeds": [r["seed"] for r in ordered],
         "design": design.as_dict(),

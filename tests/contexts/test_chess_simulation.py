@@ -100,6 +100,19 @@ def _play(
 # --- the performance model -------------------------------------------------------------------
 
 
+@pytest.mark.parametrize(
+    ("u", "count"),
+    # Poisson(2) by hand: P(K <= k) = e^-2 (1, 3, 5, 19/3) = 0.1353, 0.4060, 0.6767, 0.8571.
+    [(0.0, 0), (0.1, 0), (0.1354, 1), (0.2, 1), (0.406, 1), (0.4061, 2), (0.5, 2), (0.7, 3)],
+)
+def test_poisson_quantile_is_the_smallest_count_reaching_u(u: float, count: int) -> None:
+    assert poisson_quantile(u, 2.0) == count
+
+
+def test_poisson_quantile_at_rate_zero_is_zero() -> None:
+    assert [poisson_quantile(u, 0.0) for u in (0.0, 0.5, 0.999999)] == [0, 0, 0]
+
+
 def test_poisson_quantile_is_poisson() -> None:
     rng = np.random.default_rng(0)
     for rate in (0.3, 1.5, 4.0):
@@ -334,9 +347,9 @@ def test_every_puzzle_has_one_end_and_at_most_one_mid(cohort: list[SimulatedPart
         last = {s.session: s.episodes - 1 for s in participant.summaries}
         points = data_points(df)
         for session, puzzle in (
-            points[["session", "puzzle"]].drop_duplicates().itertuples(index=False)
+            points[["session", "episode"]].drop_duplicates().itertuples(index=False)
         ):
-            rows = points[(points["session"] == session) & (points["puzzle"] == puzzle)]
+            rows = points[(points["session"] == session) & (points["episode"] == puzzle)]
             kinds = list(rows["kind"])
             quit_here = (
                 participant.summaries[session - 1].ended_by == "quit" and puzzle == last[session]
@@ -355,12 +368,12 @@ def test_rewards_one_per_group_never_on_a_skip(cohort: list[SimulatedParticipant
         ends = participant.sessions[participant.sessions["kind"] == "end"]
         rewarded = ends[ends["input.reward_given"] == 1.0]
         assert (rewarded["input.skipped_puzzle"] == 0.0).all()
-        groups = rewarded.groupby(["session", rewarded["puzzle"] // 3]).size()
+        groups = rewarded.groupby(["session", rewarded["episode"] // 3]).size()
         assert (groups == 1).all()
         skipped = ends[ends["input.skipped_puzzle"] == 1.0]
         for summary in participant.summaries:
             mine = skipped[skipped["session"] == summary.session]
-            assert sorted(mine["puzzle"]) == summary.skipped
+            assert sorted(mine["episode"]) == summary.skipped
 
 
 def test_sessions_end_by_quit_or_after_the_plan(cohort: list[SimulatedParticipant]) -> None:
