@@ -42,7 +42,9 @@ def paired_costs(costs: Mapping[str, Sequence[float]], labels: Sequence[str], pa
 
 
 def variable_means(
-    means: Mapping[str, Mapping[str, float]], published: Mapping[str, tuple[float, float]], path: Path
+    means: Mapping[str, Mapping[str, float]],
+    published: Mapping[str, tuple[float, float]],
+    path: Path,
 ) -> Path:
     """The mean of each reported variable per arm (bars), the published MBC and RBC (markers)."""
     variables = list(next(iter(means.values())))
