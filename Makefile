@@ -16,8 +16,8 @@ $(STAMP): pyproject.toml
 
 # The main job: the study in silico on the shipped model (see docs/experiment.md). The fit
 # budget is reduced (STARTS starts per stage instead of the model file's 250) to stay within
-# minutes on 2 cores; a rerun resumes from the participants finished. The controller looks 3
-# episodes ahead; the authors' one-step controller runs beside it (arm mbc_h1).
+# minutes on 2 cores; a rerun resumes from the participants finished. The controller is the
+# authors' one-step one; a 3-episode look-ahead runs beside it (arm mbc_h3).
 PARTICIPANTS ?= 10
 STARTS       ?= 40
 WORKERS      ?= $(shell nproc 2>/dev/null || echo 2)
@@ -27,7 +27,7 @@ demo: $(STAMP)
 	$(BIN)/mmm diagram $(MODEL) --variant simplified --variant bias_bored -o $(OUT)/chess_nao.svg
 	$(BIN)/mmm experiment $(MODEL) --variant simplified --variant bias_bored \
 		--participants $(PARTICIPANTS) --seed 1 --starts $(STARTS) --workers $(WORKERS) \
-		--horizon 3 --extra-horizon 1 -o $(OUT)/experiment
+		--extra-horizon 3 -o $(OUT)/experiment
 	@echo "The report: $(OUT)/experiment/report.md (figures in $(OUT)/experiment/figures/);"
 	@echo "the numbers: $(OUT)/experiment/summary.json; the path diagram: $(OUT)/chess_nao.svg"
 
