@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import difflib
 import re
+import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -89,6 +90,18 @@ def summary(problems: list[Problem]) -> str:
     return errors[0].as_text() + more
 
 
+class MMMWarning(UserWarning):
+    """A finding in the input that does not stop the command; the CLI prints it on one line.
+
+    Made by :func:`warn` from a Problem: the place, the check, the message and the fix.
+    """
+
+
+def warn(problem: Problem) -> None:
+    """Report a problem that does not stop the command (a warning) through `warnings`."""
+    warnings.warn(MMMWarning(problem.as_text()), stacklevel=3)
+
+
 class MMMError(Exception):
     """Base class of every error the toolkit raises on purpose."""
 
@@ -148,7 +161,7 @@ class DependencyError(MMMError):
 
 
 class ContextError(MMMError):
-    """A problem in a context plug-in's input (for example an invalid puzzle file)."""
+    """A problem in a context plug-in's own input (for example a file only the plug-in reads)."""
 
 
 class RobotError(MMMError):

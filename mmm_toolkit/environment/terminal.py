@@ -20,7 +20,7 @@ from pathlib import Path
 
 from mmm_toolkit.control.policies import Policy, SessionView
 from mmm_toolkit.control.robots import ConsoleRobot
-from mmm_toolkit.data.sessions import REQUIRED_COLUMNS
+from mmm_toolkit.data.sessions import EPISODE_COLUMN, REQUIRED_COLUMNS
 from mmm_toolkit.environment.play import point_kinds
 from mmm_toolkit.environment.spec import EpisodeModel
 from mmm_toolkit.live.console import Console, StreamReader
@@ -214,7 +214,7 @@ class DeclaredSession:
             "participant": self.participant,
             "session": self.session,
             "index": len(self.rows),
-            "puzzle": len(self.episodes) - 1,
+            EPISODE_COLUMN: len(self.episodes) - 1,
             "kind": kind,
             "time": self.session_time(),
             "label": f"{self.protocol.episode} {len(self.episodes)} {kind}",

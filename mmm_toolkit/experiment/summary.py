@@ -22,14 +22,6 @@ from mmm_toolkit.identify.truth_comparison import summarize_comparisons
 
 COST = "J"
 
-#: The paper's Table 4 (ten people, the Nao chess study): MBC mean, RBC mean, diff %, p.
-PAPER_TABLE_4 = {
-    "goal.quit_game": (-0.645, -0.491, 7.70, 0.032),
-    "goal.skip_puzzle": (-0.619, -0.441, 8.86, 0.029),
-    "emotion.frustrated": (-0.472, -0.448, 1.17, 0.827),
-    "emotion.bored": (-0.460, -0.140, 15.98, 0.009),
-}
-
 
 def arm_values(record: Mapping[str, Any], arm: str, variable: str) -> float:
     """A participant's session mean of `variable` (or J) in `arm`."""

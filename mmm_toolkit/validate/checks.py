@@ -9,7 +9,9 @@ import math
 import re
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, replace
+from functools import cache
 from itertools import pairwise
+from typing import cast
 
 import networkx as nx
 import numpy as np
@@ -17,6 +19,7 @@ import numpy as np
 from mmm_toolkit.environment.checks import environment_problems
 from mmm_toolkit.errors import Problem, Severity, suggestion
 from mmm_toolkit.graph import STATIC_KINDS, build_diagram
+from mmm_toolkit.plugins import CHECKS_GROUP, loaded
 from mmm_toolkit.priors import ParameterPrior
 from mmm_toolkit.spec.loader import Document, NodePath
 from mmm_toolkit.spec.model import (
@@ -569,8 +572,7 @@ def check_parameters(ctx: Context) -> Iterator[Problem]:
                 "missing-bounds",
                 info.path,
                 f"the estimated parameter '{info.id}' has no bounds",
-                "add 'bounds: [low, high]', or default bounds for its target kind under "
-                "cognition.default_bounds",
+                _bounds_fix(info.path),
             )
         elif info.lower >= info.upper:
             yield ctx.problem(
@@ -594,6 +596,14 @@ def check_parameters(ctx: Context) -> Iterator[Problem]:
                 f"'{info.id}' is searched on log10 scale, so its bounds must be positive",
                 "use a positive lower bound, or scale: lin",
             )
+
+
+def _bounds_fix(path: NodePath) -> str:
+    """Where bounds go: on the parameter itself; for a linkage weight, also by target kind."""
+    here = f"add 'bounds: [low, high]' to '{path[-1]}'"
+    if path[:2] == ("cognition", "linkages"):
+        return here + ", or default bounds for its target kind under cognition.default_bounds"
+    return here + " (cognition.default_bounds serves linkage weights only)"
 
 
 def check_self_weights(ctx: Context) -> Iterator[Problem]:
@@ -963,9 +973,15 @@ def check_environment(ctx: Context) -> Iterator[Problem]:
     yield from environment_problems(ctx.spec, ctx.document)
 
 
+@cache
+def plugin_checks() -> tuple[Check, ...]:
+    """The checks plug-ins declare (entry points of mmm_toolkit.plugins.CHECKS_GROUP)."""
+    return tuple(cast(Check, check) for check in loaded(CHECKS_GROUP))
+
+
 def run_checks(
     spec: ModelSpec, document: Document, invalid_ids: set[str], with_variants: bool = False
 ) -> list[Problem]:
     ctx = Context(spec, document, build_diagram(spec), invalid_ids, with_variants)
-    checks = (*CHECKS, check_environment)
+    checks = (*CHECKS, check_environment, *plugin_checks())
     return [problem for check in checks for problem in check(ctx)]
