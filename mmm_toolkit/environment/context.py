@@ -52,7 +52,7 @@ def simulation_context(spec: ModelSpec, context: str | None = None) -> Simulatio
             f"model '{spec.model.name}' has neither an environment section nor a "
             "model.context; declare an environment (docs/environment.md) or give --context"
         )
-    from mmm_toolkit.contexts.loader import load_context
+    from mmm_toolkit.plugins import load_context
 
     environment, protocol = load_context(name)
     return SimulationContext(name, environment, protocol, False)
