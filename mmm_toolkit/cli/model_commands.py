@@ -366,14 +366,20 @@ def _register_schema(subparsers: Subparsers) -> None:
         ),
     )
     parser.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
+    parser.add_argument(
+        "--markdown",
+        action="store_true",
+        help="write the model-file reference (Markdown) generated from the schema instead",
+    )
     parser.set_defaults(func=_schema)
 
 
 def _schema(args: argparse.Namespace) -> int:
     from mmm_toolkit.output import write_text_atomically
     from mmm_toolkit.spec.json_schema import schema_text
+    from mmm_toolkit.spec.schema_docs import schema_markdown
 
-    text = schema_text()
+    text = schema_markdown() if args.markdown else schema_text()
     if args.output:
         write_text_atomically(args.output, text)
     else:
