@@ -16,6 +16,7 @@ import openpyxl
 import pandas as pd
 import pytest
 from conftest import TINY_MODEL, TINY_PARAMETERS, line_of, write_file
+from errors_page import STALE, on_page, relative, report_line
 
 from mmm_toolkit.cli.main import main
 
@@ -211,7 +212,33 @@ def play_append(content: str | bytes, record: str = "", place: str = "") -> Buil
     return build
 
 
+def model_text(content: str | bytes, line: int = 0) -> Build:
+    """`mmm validate` of a model file with `content`; the problem is on `line` (0: the file)."""
+
+    def build(folder: Path) -> Case:
+        path = _write(folder, "model.yaml", content)
+        return Case(["validate", str(path)], f"{path}:{line}" if line else str(path))
+
+    return build
+
+
+def command(argv: list[str], broken: str) -> Build:
+    """A command on the tiny model (`MODEL` in `argv`); the report names the file `broken`."""
+
+    def build(folder: Path) -> Case:
+        model_path = _write(folder, "model.yaml", TINY_MODEL)
+        paths = [str(model_path) if arg == "MODEL" else arg for arg in argv]
+        return Case(paths, str(model_path) if broken == "MODEL" else broken)
+
+    return build
+
+
 CORPUS: dict[str, Build] = {
+    # --- YAML syntax -----------------------------------------------------------------------
+    "yaml-unclosed-bracket": model_text("mmm: 1\nmodel:\n  name: t\nvariables: [input.x\n", 5),
+    "yaml-tab-indentation": model_text("mmm: 1\nmodel:\n\tname: t\n", 3),
+    "yaml-top-level-list": model_text("- mmm: 1\n- model: {name: t}\n"),
+    "yaml-empty-file": model_text(""),
     # --- model files, through every command that reads one ------------------------------
     "model-huge-integer": model(f"    goal: {HUGE}\n"),
     "model-huge-integer-params": model(f"    goal: {HUGE}\n", command="params"),
@@ -344,6 +371,15 @@ CORPUS: dict[str, Build] = {
     "protocol-overflowing-float": protocol("group_size: 3\n", "group_size: 1.0e+400\n"),
     "protocol-nan-timer": protocol("timer_seconds: 200\n", "timer_seconds: .nan\n"),
     "protocol-huge-integer-play": protocol("group_size: 3\n", f"group_size: {HUGE}\n", "play"),
+    # --- the command line ------------------------------------------------------------------
+    "cli-no-such-model": command(["validate", "no_such_model.yaml"], "no_such_model.yaml"),
+    "cli-unknown-variant": command(["validate", "MODEL", "--variant", "nope"], "MODEL"),
+    "cli-diagram-format": command(["diagram", "MODEL", "-o", "d.gif"], "d.gif"),
+    "cli-no-such-data-file": command(["data", "check", "no_such.csv"], "no_such.csv"),
+    "cli-no-such-params-file": command(
+        ["simulate", "MODEL", "--params", "no_such.yaml", "--inputs", "in.csv", "-o", "o.csv"],
+        "no_such.yaml",
+    ),
 }
 
 
@@ -371,3 +407,4 @@ def test_a_broken_input_is_one_located_error(
         located = [line for line in out.splitlines() if case.place in line]
         assert located, (case.place, out)
     assert all(len(line) < 2_000 for line in (out + err).splitlines())
+    assert on_page(relative(report_line(out, err, case.place), tmp_path)), STALE

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from conftest import TINY_MODEL, line_of
+from errors_page import STALE, on_page
 
 from mmm_toolkit.errors import Problem, Severity
 from mmm_toolkit.spec.loader import parse_document
@@ -220,15 +221,24 @@ def _problems(text: str) -> list[Problem]:
     return list(validate_document(parse_document(text, "tiny.yaml")).problems)
 
 
+def reported(text: str, check: str, severity: Severity, line: int) -> Problem:
+    """The first problem of `check` with `severity` on `line` (docs/errors.md shows it)."""
+    problems = _problems(text)
+    found = [
+        p for p in problems if (p.check, p.severity, p.location.line) == (check, severity, line)
+    ]
+    assert found, "\n".join(p.as_text() for p in problems)
+    return found[0]
+
+
 @pytest.mark.parametrize(("check", "old", "new", "severity", "expect"), CASES)
 def test_check_reports_its_name_and_line(
     check: str, old: str, new: str, severity: Severity, expect: str
 ) -> None:
     text, line = _edit(old, new, expect)
-    problems = _problems(text)
-    found = [(p.check, p.severity, p.location.line) for p in problems]
-    assert (check, severity, line) in found, "\n".join(p.as_text() for p in problems)
-    assert all(p.location.file == "tiny.yaml" and p.location.line >= 1 for p in problems)
+    problem = reported(text, check, severity, line)
+    assert all(p.location.file == "tiny.yaml" and p.location.line >= 1 for p in _problems(text))
+    assert on_page(problem.as_text()), STALE
 
 
 def test_the_tiny_model_has_no_problem() -> None:
