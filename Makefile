@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 MODEL  := models/chess_nao.yaml
 OUT    ?= out
 
-.PHONY: demo test lint schema mutation ajv clean
+.PHONY: demo test lint schema docs mutation ajv clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -54,6 +54,13 @@ mutation: $(STAMP)
 
 schema: $(STAMP)
 	$(BIN)/mmm schema -o schemas/mmm-model.schema.json
+
+# The generated pages of docs/: the model-file and command-line references and the common
+# errors (from running the broken-input corpora of the tests). The tests fail when one is stale.
+docs: $(STAMP)
+	$(BIN)/mmm schema --markdown -o docs/reference/model-yaml.md
+	$(BIN)/python -m mmm_toolkit.cli.reference -o docs/reference/cli.md
+	$(BIN)/python tests/errors_page.py -o docs/errors.md
 
 # ajv 8 (strict JSON Schema validator) for tests/spec/test_json_schema_strict.py; needs npm.
 ajv:

@@ -165,9 +165,9 @@ def _snippet(path: Path, line: int) -> str:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
-        return f"(binary: {len(data)} bytes, not UTF-8 text)"
+        return "(binary, not UTF-8 text)"
     if "\x00" in text:
-        return f"(binary: {len(data)} bytes)"
+        return "(binary data)"
     lines = text.splitlines()
     if 0 < line <= len(lines):
         return shorten_words(lines[line - 1])

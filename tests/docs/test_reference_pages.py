@@ -71,3 +71,9 @@ def test_every_option_of_a_command_help_is_in_its_section(
     assert "--help" in options
     section = _sections(generated_cli())[" ".join(["mmm", *command])]
     assert {option for option in options if f"`{option}" not in section} <= {"-h", "--help"}
+
+
+def test_mmm_schema_markdown_writes_the_reference(tmp_path: Path) -> None:
+    target = tmp_path / "model-yaml.md"
+    assert main(["schema", "--markdown", "-o", str(target)]) == 0
+    assert target.read_text(encoding="utf-8") == schema_markdown()
