@@ -9,7 +9,6 @@ is on the page, so a changed message fails them until the page is regenerated:
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import io
 import os
@@ -22,6 +21,7 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from mmm_toolkit.cli.reference import write_page
 from mmm_toolkit.errors import shorten_words
 
 REPO = Path(__file__).resolve().parents[1]
@@ -317,15 +317,7 @@ def generate() -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    options = argparse.ArgumentParser(description="Write docs/errors.md.")
-    options.add_argument("-o", "--output", metavar="FILE", help="write to FILE, not stdout")
-    args = options.parse_args(argv)
-    text = generate()
-    if args.output:
-        Path(args.output).write_text(text, encoding="utf-8")
-    else:
-        sys.stdout.write(text)
-    return 0
+    return write_page(generate, "Write docs/errors.md.", argv)
 
 
 if __name__ == "__main__":

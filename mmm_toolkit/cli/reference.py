@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 from mmm_toolkit.cli.main import build_parser
 
@@ -146,11 +146,14 @@ def cli_markdown(parser: argparse.ArgumentParser | None = None) -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    options = argparse.ArgumentParser(description="Write the command-line reference.")
+def write_page(
+    generate: Callable[[], str], description: str, argv: Sequence[str] | None = None
+) -> int:
+    """The command line of a page generator: the page to `-o FILE`, or to stdout."""
+    options = argparse.ArgumentParser(description=description)
     options.add_argument("-o", "--output", metavar="FILE", help="write to FILE, not stdout")
     args = options.parse_args(argv)
-    text = cli_markdown()
+    text = generate()
     if args.output:
         from mmm_toolkit.output import write_text_atomically
 
@@ -158,6 +161,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         sys.stdout.write(text)
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return write_page(cli_markdown, "Write the command-line reference.", argv)
 
 
 if __name__ == "__main__":
