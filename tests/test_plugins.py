@@ -104,5 +104,8 @@ def test_the_core_has_no_puzzle_words_but_the_former_column_name() -> None:
 
 
 def test_no_private_argparse_actions() -> None:
-    for path in PACKAGE.rglob("*.py"):
+    """Commands are added through register(subparsers) only. The CLI reference alone reads
+    the built parser's actions: argparse has no public way to list sub-commands."""
+    readers = {PACKAGE / "cli" / "reference.py"}
+    for path in set(PACKAGE.rglob("*.py")) - readers:
         assert "._actions" not in path.read_text(encoding="utf-8"), path
