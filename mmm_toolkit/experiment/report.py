@@ -72,10 +72,9 @@ def _header(summary: Mapping[str, Any]) -> list[str]:
         "per arm: the model-based controller with the fitted model (`mbc`, horizon "
         f"{design['horizon']}) and the rule-based robot (`rule`); the oracles use the true "
         "model (`true_mbc`) or the best fixed candidate in hindsight (`best_fixed`). The "
-        "measurements are the simulated person's true states (the paper's are self-reports "
-        "of ten people). Every arm meets the same person in the same state with the same "
-        "random streams, so the order of the arms (counterbalanced as in the study, "
-        "recorded per participant) cannot matter here.",
+        "measurements are the simulated person's true states. Every arm meets the same "
+        "person in the same state with the same random streams, so the order of the arms "
+        "(counterbalanced as in the study, recorded per participant) cannot matter here.",
         "",
     ]
 
@@ -211,14 +210,14 @@ def _identification(summary: Mapping[str, Any], published: PublishedResults | No
         "## Identification (Tables 2 and 3)",
         "",
         "Mean over participants; MSE over every measured state and data point of the "
-        f"training and the test points (the paper's split).{more}",
+        f"training and the test points (the authors' split).{more}",
         "",
         *table(["ours", "training MSE", "test MSE"], mse_rows),
         "",
         *([*table(["published", "conventional", "A", "B"], paper2), ""] if paper2 else []),
         "Share of the input model's parameters identified: ours with the honest verdict "
         "(structurally identifiable, |estimate| > 2 SE, near-best starts agree) and with the "
-        "authors' Algorithm 1, beside the published Table 3 (Algorithm 1).",
+        f"authors' Algorithm 1{', beside the published Table 3 (Algorithm 1)' if paper3 else ''}.",
         "",
         *table(["ours", "identified (%)", "Algorithm 1 (%)"], shares),
         "",
