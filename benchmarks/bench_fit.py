@@ -14,11 +14,10 @@ across machines as ratios (wall / cost evaluation).
 from __future__ import annotations
 
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
-from machine import cpu_name, run_from_command_line
+from machine import best_seconds, cpu_name, run_from_command_line
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.cli.main import main as mmm
@@ -50,16 +49,6 @@ def _participant(folder: Path) -> Path:
     raise RuntimeError("no simulated participant with 100 rows")
 
 
-def _best(function: object, repeats: int) -> float:
-    assert callable(function)
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        best = min(best, time.perf_counter() - start)
-    return best
-
-
 def run(repeats: int) -> dict[str, object]:
     loaded = load_model(MODEL)
     model = loaded.compile()
@@ -72,10 +61,10 @@ def run(repeats: int) -> dict[str, object]:
     starts = draw_starts(free, 100, 0)
     minimize(residuals, free, starts[:2])  # compile and warm up
     batch = free.theta(draw_starts(free, 256, 1))
-    evaluation = _best(lambda: residuals.sse(batch, "train"), repeats * 5) / 256
-    hundred = _best(lambda: minimize(residuals, free, starts), repeats)
+    evaluation = best_seconds(lambda: residuals.sse(batch, "train"), repeats * 5) / 256
+    hundred = best_seconds(lambda: minimize(residuals, free, starts), repeats)
     budget = Budget()
-    approach_b = _best(
+    approach_b = best_seconds(
         lambda: run_strategy(
             "B",
             dataset,

@@ -14,11 +14,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
-from collections.abc import Callable
 from pathlib import Path
 
-from machine import cpu_name
+from machine import best_seconds, cpu_name
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.identify.identifiability import check_identifiability, make_probe
@@ -28,21 +26,11 @@ MODEL = Path(__file__).resolve().parents[1] / "models" / "chess_nao.yaml"
 SEED = 0
 
 
-def _best_of(function: Callable[[], object], repeats: int = 3) -> float:
-    function()
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        best = min(best, time.perf_counter() - start)
-    return best
-
-
 def measure(variants: list[str]) -> dict[str, float]:
     loaded = load_model(MODEL, variants)
     probe = make_probe(loaded, SEED)
-    check = _best_of(lambda: check_identifiability(loaded, SEED))
-    one = _best_of(lambda: jacobian(probe.residuals, probe.free, probe.draws))
+    check = best_seconds(lambda: check_identifiability(loaded, SEED), 3, warm_up=True)
+    one = best_seconds(lambda: jacobian(probe.residuals, probe.free, probe.draws), 3, warm_up=True)
     return {"check_s": check, "jacobian_s": one, "check_in_jacobians": check / one}
 
 

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import yaml
-from machine import cpu_name
+from machine import best_seconds, cpu_name
 
 from mmm_toolkit import files
 from mmm_toolkit.api import load_model
@@ -48,16 +48,6 @@ MODEL = ROOT / "models" / "chess_nao.yaml"
 SEED = 20261216
 
 
-def _seconds(function: Callable[[], object], repeats: int) -> float:
-    """Best wall time of `repeats` calls."""
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        best = min(best, time.perf_counter() - start)
-    return best
-
-
 def _baseline() -> float:
     rng = np.random.default_rng(SEED)
     values = rng.random(1_000_000)
@@ -68,7 +58,7 @@ def _baseline() -> float:
         for i in range(1_000_000):
             total += i
 
-    return _seconds(work, 5)
+    return best_seconds(work, 5)
 
 
 def _quiet(argv: Sequence[str]) -> int:
@@ -86,7 +76,7 @@ def _command(argv: Sequence[str], repeats: int) -> float:
 
     if repeats > 1:
         run()
-    return _seconds(run, repeats)
+    return best_seconds(run, repeats)
 
 
 def _repeats(size: int, large: int) -> int:
@@ -237,11 +227,11 @@ def bench_single_run(sizes: Sequence[int], rng: np.random.Generator) -> dict[str
         def call() -> None:
             kernels.run(model, theta, perceived, start, resets, mask)  # noqa: B023
 
-        results["dispatched"].append(_seconds(call, 5))
+        results["dispatched"].append(best_seconds(call, 5))
         saved = kernels.PARALLEL_WORK, getattr(kernels, "PARALLEL_JOBS", 1)
         kernels.PARALLEL_WORK, kernels.PARALLEL_JOBS = 0, 1
         try:
-            results["parallel"].append(_seconds(call, 5))
+            results["parallel"].append(best_seconds(call, 5))
         finally:
             kernels.PARALLEL_WORK, kernels.PARALLEL_JOBS = saved
     return results
@@ -255,7 +245,7 @@ def bench_decide(folder: Path, sizes: Sequence[int]) -> dict[str, Any]:
         model = load_model(path).compile()
         theta = model.nominal[None]
         values = np.random.default_rng(SEED).random((1, 1, 100, len(model.slots)))
-        seconds.append(_seconds(lambda: decide(model, theta, values), 3))  # noqa: B023
+        seconds.append(best_seconds(lambda: decide(model, theta, values), 3))  # noqa: B023
     return {
         "size": "chains n",
         "n": list(sizes),

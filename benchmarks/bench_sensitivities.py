@@ -16,8 +16,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from bench_fit import MODEL, _best, _participant
-from machine import cpu_name, run_from_command_line
+from bench_fit import MODEL, _participant
+from machine import best_seconds, cpu_name, run_from_command_line
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.identify.dataset import load_dataset
@@ -46,9 +46,9 @@ def run(repeats: int) -> dict[str, object]:
     fd_r, fd_jac = finite_difference_jacobian(residuals, free, z)  # compile and warm up
     sens_r, sens_jac = sensitivity_jacobian(residuals, free, z)
     theta = free.theta(z)
-    evaluation = _best(lambda: residuals(theta), repeats)
-    fd = _best(lambda: finite_difference_jacobian(residuals, free, z), repeats)
-    sens = _best(lambda: sensitivity_jacobian(residuals, free, z), repeats)
+    evaluation = best_seconds(lambda: residuals(theta), repeats)
+    fd = best_seconds(lambda: finite_difference_jacobian(residuals, free, z), repeats)
+    sens = best_seconds(lambda: sensitivity_jacobian(residuals, free, z), repeats)
     return {
         "cpu": cpu_name(),
         "provisional": "measured on a machine shared with other work",

@@ -12,12 +12,11 @@ from __future__ import annotations
 import argparse
 import json
 import resource
-import time
 import tracemalloc
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from machine import best_seconds
 
 from mmm_toolkit.api import load_model
 from mmm_toolkit.compile import CompiledModel
@@ -25,18 +24,6 @@ from mmm_toolkit.simulate import prediction_errors, simulate, teacher_forced
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "chess_nao.yaml"
 SEED = 20261213
-
-
-def _best_of(function: Callable[[], object], repeats: int, number: int) -> float:
-    """Best mean seconds per call over `repeats` rounds of `number` calls (after a warm-up)."""
-    function()
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(number):
-            function()
-        best = min(best, (time.perf_counter() - start) / number)
-    return best
 
 
 def _random_inputs(model: CompiledModel, rng: np.random.Generator, steps: int) -> np.ndarray:
@@ -61,7 +48,7 @@ def _measured(model: CompiledModel, rng: np.random.Generator, points: int) -> np
 def free_run_us_per_step(model: CompiledModel, rng: np.random.Generator) -> float:
     inputs = _random_inputs(model, rng, 200)
     theta = _random_sets(model, rng, 1)[0]
-    return _best_of(lambda: simulate(model, theta, inputs), repeats=5, number=200) / 200 * 1e6
+    return best_seconds(lambda: simulate(model, theta, inputs), 5, 200, warm_up=True) / 200 * 1e6
 
 
 def cost_eval_us_per_set(
@@ -75,7 +62,7 @@ def cost_eval_us_per_set(
         return prediction_errors(model, teacher_forced(model, theta, inputs, measured), measured)
 
     number = max(1, 2000 // batch)
-    return _best_of(cost, repeats=5, number=number) / batch * 1e6
+    return best_seconds(cost, 5, number, warm_up=True) / batch * 1e6
 
 
 def peak_mib(model: CompiledModel, rng: np.random.Generator, batch: int = 4096) -> float:

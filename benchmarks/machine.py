@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -32,3 +33,19 @@ def run_from_command_line(doc: str, run: Callable[[int], dict[str, object]], rep
         return
     for key, value in result.items():
         print(f"{key:30s} {value:.4g}" if isinstance(value, float) else f"{key:30s} {value}")
+
+
+def best_seconds(
+    function: Callable[[], object], repeats: int, number: int = 1, warm_up: bool = False
+) -> float:
+    """Best mean seconds per call over `repeats` rounds of `number` calls, after one call
+    that is not timed when `warm_up` (compilation, caches)."""
+    if warm_up:
+        function()
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(number):
+            function()
+        best = min(best, (time.perf_counter() - start) / number)
+    return best
