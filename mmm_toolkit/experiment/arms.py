@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from mmm_toolkit.api import LoadedModel
+from mmm_toolkit.compile.model import CompiledModel
 from mmm_toolkit.control.baselines import FixedPolicy
 from mmm_toolkit.control.policies import Policy
 from mmm_toolkit.control.problem import ControlProblem
@@ -35,9 +36,9 @@ from mmm_toolkit.protocol import Protocol
 REPORTED_KINDS = ("goal.", "emotion.")
 
 
-def reported_variables(loaded: LoadedModel) -> list[str]:
-    """The measured goals and emotions, in the model's order."""
-    return [i for i in loaded.compile().measured_ids if i.startswith(REPORTED_KINDS)]
+def reported_variables(model: CompiledModel, kinds: tuple[str, ...] = REPORTED_KINDS) -> list[str]:
+    """The measured variables of `kinds` (id prefixes; default goals and emotions), in order."""
+    return [i for i in model.measured_ids if i.startswith(kinds)]
 
 
 def arm_record(controlled: ControlledSession, variables: list[str]) -> dict[str, Any]:
@@ -88,7 +89,7 @@ class SessionThree:
 
     def best_fixed(self) -> tuple[ControlledSession, dict[str, Any]]:
         """Every fixed candidate played; the one of lowest J, and every candidate's J."""
-        problem = ControlProblem.from_spec(self.loaded.spec, self.loaded.compile())
+        problem = ControlProblem.from_spec(self.loaded.spec, self.truth.model)
         played = [
             self.play(f"fixed{c}", FixedPolicy(problem, self.session.limits, c), problem)
             for c in range(len(problem.candidates))

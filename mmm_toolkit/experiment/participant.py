@@ -195,7 +195,7 @@ def _arms(
         participant.id,
         participant.seed,
     )
-    variables = reported_variables(loaded)
+    variables = reported_variables(cohort.model)
     fitted, seed = read_fit(home / "fit"), participant.seed
     runs = [
         (MBC, fitted, PolicySettings("mbc", design.horizon, seed=seed)),

@@ -100,9 +100,9 @@ def run_experiment(
         "participant_seeds": [r["seed"] for r in ordered],
         "design": design.as_dict(),
         "tool": f"mmm-toolkit {__version__}",
-        "reported": [v for v in model.measured_ids if v.startswith(TRAJECTORY_KINDS)],
+        "reported": reported_variables(model, TRAJECTORY_KINDS),
         "control_inputs": list(ControlProblem.from_spec(loaded.spec, model).candidate_ids),
-        **summarize(ordered, reported_variables(loaded), design.arms()),
+        **summarize(ordered, reported_variables(model), design.arms()),
         "seconds": round(time.perf_counter() - started, 3),
     }
     write_text_atomically(output / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")
