@@ -11,9 +11,9 @@ from mmm_toolkit.cli.cohort_commands import count_argument, seed_argument
 from mmm_toolkit.errors import ParameterError
 
 if TYPE_CHECKING:
-    Subparsers = argparse._SubParsersAction[argparse.ArgumentParser]
+    from mmm_toolkit.identify.strategies import Strategy
 
-STRATEGIES = ("conventional", "A", "B")
+    Subparsers = argparse._SubParsersAction[argparse.ArgumentParser]
 
 
 def register(subparsers: Subparsers) -> None:
@@ -58,12 +58,14 @@ def register(subparsers: Subparsers) -> None:
     parser.set_defaults(func=run_experiment_command)
 
 
-def _strategies(text: str) -> tuple[str, ...]:
-    names = tuple(n.strip() for n in text.split(",") if n.strip())
+def _strategies(text: str) -> tuple[Strategy, ...]:
+    from mmm_toolkit.identify.strategies import STRATEGIES
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
     unknown = [n for n in names if n not in STRATEGIES]
     if unknown:
         raise ParameterError(f"--strategies: unknown {unknown} (use {', '.join(STRATEGIES)})")
-    return names
+    return tuple(s for n in names for s in STRATEGIES if s == n)
 
 
 def run_experiment_command(args: argparse.Namespace) -> int:
@@ -84,7 +86,7 @@ def run_experiment_command(args: argparse.Namespace) -> int:
         extra_horizon=args.extra_horizon or 0,
         robust=args.robust,
         oracles=not args.no_oracles,
-        strategies=_strategies(args.strategies),  # type: ignore[arg-type]
+        strategies=_strategies(args.strategies),
         draw=args.draw,
     )
 
