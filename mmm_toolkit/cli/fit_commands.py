@@ -10,9 +10,6 @@ from typing import TYPE_CHECKING
 from mmm_toolkit.errors import ParameterError
 
 if TYPE_CHECKING:
-    from mmm_toolkit.identify.engines import ChunkedStages
-    from mmm_toolkit.identify.strategies import Budget
-
     Subparsers = argparse._SubParsersAction[argparse.ArgumentParser]
 
 STRATEGY_CHOICES = ("conventional", "A", "B")
@@ -72,7 +69,7 @@ def register(subparsers: Subparsers) -> None:
 
 
 def run_fit(args: argparse.Namespace) -> int:
-    from mmm_toolkit.identify.engines import choose_engine, make_stage_runner
+    from mmm_toolkit.identify.engines import choose_engine, stage_runners
     from mmm_toolkit.identify.fit import FitOptions, fit_participant
     from mmm_toolkit.identify.outputs import write_outputs
     from mmm_toolkit.identify.report import write_report
@@ -93,28 +90,17 @@ def run_fit(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"mmm fit: {text}", file=sys.stderr)
 
-    runners: list[ChunkedStages] = []
-
-    def stage_runner(budget: Budget) -> ChunkedStages:
-        runner = make_stage_runner(
-            budget,
-            engine=choose_engine(args.workers, args.scheduler),
-            workers=args.workers,
-            scheduler=args.scheduler,
-            # Finished starts are kept here: a rerun of an interrupted fit resumes from them.
-            checkpoint_dir=args.output / "checkpoints",
-            progress=not args.quiet,
-        )
-        runners.append(runner)
-        return runner
-
-    try:
+    with stage_runners(
+        engine=choose_engine(args.workers, args.scheduler),
+        workers=args.workers,
+        scheduler=args.scheduler,
+        # Finished starts are kept here: a rerun of an interrupted fit resumes from them.
+        checkpoint_dir=args.output / "checkpoints",
+        progress=not args.quiet,
+    ) as runner:
         outcome = fit_participant(
-            args.model, args.data, args.variant, options, runner=stage_runner, progress=say
+            args.model, args.data, args.variant, options, runner=runner, progress=say
         )
-    finally:
-        for runner in runners:
-            runner.close()
     written = [*write_outputs(outcome, args.output), write_report(outcome, args.output)]
     final = outcome.final
     identified = int(final.uncertainty.identified.sum())

@@ -31,10 +31,10 @@ from mmm_toolkit.experiment.arms import (
     write_arm,
 )
 from mmm_toolkit.experiment.design import BEST_FIXED, MBC, RULE, TRUE_MBC, ExperimentDesign
-from mmm_toolkit.identify.engines import make_stage_runner
+from mmm_toolkit.identify.engines import stage_runners
 from mmm_toolkit.identify.fit import FitOptions, FitOutcome, fit_participant
 from mmm_toolkit.identify.outputs import final_variants, write_outputs
-from mmm_toolkit.identify.strategies import Budget
+from mmm_toolkit.identify.strategies import Strategy
 from mmm_toolkit.identify.truth_comparison import compare_with_truth
 from mmm_toolkit.output import write_text_atomically
 from mmm_toolkit.participants import DrawRule, SimulatedParticipant, answer_scales, closed_loop
@@ -120,23 +120,13 @@ def _fit(
     loaded: LoadedModel,
     data: Path,
     out: Path,
-    strategy: Any,
+    strategy: Strategy,
     *,
     simplify: bool,
 ) -> FitOutcome:
-    runners = []
-
-    def runner(budget: Budget) -> Any:
-        made = make_stage_runner(budget, checkpoint_dir=out / "checkpoints")
-        runners.append(made)
-        return made
-
     options = FitOptions(strategy=strategy, simplify=simplify, starts=design.starts)
-    try:
+    with stage_runners(checkpoint_dir=out / "checkpoints") as runner:
         return fit_participant(loaded.source, [data], design.variants, options, runner=runner)
-    finally:
-        for made in runners:
-            made.close()
 
 
 def _fit_record(

@@ -25,6 +25,7 @@ import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -358,6 +359,39 @@ def make_stage_runner(
     return ChunkedStages(
         budget, open_workers(engine, workers, scheduler), checkpoint_dir, progress, chunk_starts
     )
+
+
+@contextmanager
+def stage_runners(
+    *,
+    engine: EngineName = "serial",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    checkpoint_dir: Path | None = None,
+    progress: bool = False,
+) -> Iterator[Callable[[Budget], ChunkedStages]]:
+    """A factory of stage runners with these settings (a fit makes one per budget it meets);
+    every runner it made is closed on leaving the block."""
+    made: list[ChunkedStages] = []
+
+    def runner(budget: Budget) -> ChunkedStages:
+        made.append(
+            make_stage_runner(
+                budget,
+                engine=engine,
+                workers=workers,
+                scheduler=scheduler,
+                checkpoint_dir=checkpoint_dir,
+                progress=progress,
+            )
+        )
+        return made[-1]
+
+    try:
+        yield runner
+    finally:
+        for each in made:
+            each.close()
 
 
 # --- cohorts -------------------------------------------------------------------------------
